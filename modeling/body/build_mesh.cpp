@@ -1,0 +1,1 @@
+#include "modeling/body/build_mesh.h"

@@ -1,0 +1,1 @@
+#include "modeling/body/check_mesh.h"

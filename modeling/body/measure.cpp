@@ -1,0 +1,1 @@
+#include "modeling/body/measure.h"

@@ -1,0 +1,1 @@
+#include "modeling/body/template_mesh.h"

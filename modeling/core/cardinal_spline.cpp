@@ -1,0 +1,1 @@
+#include "modeling/core/cardinal_spline.h"

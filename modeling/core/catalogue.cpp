@@ -1,0 +1,1 @@
+#include "modeling/core/catalogue.h"

@@ -1,0 +1,1 @@
+#include "modeling/core/feature_model.h"

@@ -1,0 +1,1 @@
+#include "modeling/core/section_geometry.h"

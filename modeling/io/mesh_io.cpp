@@ -1,0 +1,1 @@
+#include "modeling/io/mesh_io.h"

@@ -1,0 +1,1 @@
+#include "modeling/io/model_io.h"

@@ -1,0 +1,1 @@
+#include "modeling/io/read_scan.h"

@@ -1,0 +1,1 @@
+#include "modeling/synth/simulate_scan.h"

@@ -1,0 +1,50 @@
+#pragma once
+/// \file A simulated body scanner: towers of depth cameras around the subject cast
+/// rays at the body mesh; occluded and grazing surface is missed (holes), range
+/// noise is added along each ray, and stray points and dense noise clusters appear
+/// away from the body. The subject stands at a random yaw and offset.
+
+#include <cstdint>
+
+#include "modeling/core/types.h"
+
+namespace sartor::modeling {
+
+/// Options of the simulated scanner. Defaults model a four-tower booth.
+struct ScanSimOptions {
+  int towers = 4;                       ///< camera towers evenly around the subject
+  int cameras_per_tower = 4;            ///< depth cameras stacked up each tower
+  double tower_distance_mm = 1200;      ///< from the booth centre to each tower
+  std::size_t target_points = 400'000;  ///< approximate body points returned
+  double range_noise_mm = 1.0;          ///< sd of Gaussian noise along the ray
+  double grazing_limit_deg = 80;        ///< rays more oblique than this miss
+  double stray_fraction = 0.004;        ///< uniform stray points in the booth, share of total
+  int noise_clusters = 3;               ///< dense clusters of noise points
+  int cluster_points = 300;             ///< points in each cluster
+  double cluster_min_distance_mm = 500; ///< clusters this far or more from the body
+  double cluster_max_distance_mm = 900; ///< and no farther
+  bool random_pose = true;              ///< random yaw in [0, 360) and xy offset
+  double max_offset_mm = 50;            ///< offset range when random_pose
+  double yaw_deg = 0;                   ///< fixed yaw when !random_pose
+  bool floor_patch = false;             ///< add a patch of floor points around the feet
+};
+
+/// What the scanner did, beside the points.
+struct ScanSimResult {
+  Points points;              ///< #P by 3, millimetres, body + noise, shuffled
+  std::size_t body_points = 0;     ///< points on the body surface
+  std::size_t stray_points = 0;    ///< uniform stray points
+  std::size_t cluster_points = 0;  ///< points in dense noise clusters
+  std::size_t floor_points = 0;    ///< floor patch points
+  double yaw_deg = 0;              ///< yaw applied to the subject (about z)
+  Vec3 offset = Vec3::Zero();      ///< offset applied after the yaw (z = 0)
+  double missed_area_fraction = 0; ///< share of the surface area no camera saw
+};
+
+/// \brief Scan a mesh (mm, z up, soles at z = 0, facing +x).
+/// \param seed seeds all randomness; the same seed gives the same scan.
+/// \throw InvalidInputError for an empty mesh or invalid options.
+ScanSimResult simulate_scan(const TriMesh& body, const ScanSimOptions& opts = {},
+                            std::uint64_t seed = 1);
+
+}  // namespace sartor::modeling

@@ -1,0 +1,1 @@
+#include "modeling/synth/synthesize_body.h"

@@ -1,0 +1,1 @@
+#include "surrogate/shape_space.h"

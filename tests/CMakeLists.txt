@@ -1,0 +1,52 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# The shared development data sits beside the repository; tests that need it skip
+# when it is absent.
+get_filename_component(SARTOR_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
+
+add_library(sartor_test_helpers STATIC helpers.cpp)
+target_include_directories(sartor_test_helpers PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(sartor_test_helpers PUBLIC sartor_modeling GTest::gtest)
+target_compile_definitions(sartor_test_helpers PUBLIC
+  SARTOR_SHARED_DATA="${SARTOR_SHARED_DATA}"
+  SARTOR_BINARY="$<TARGET_FILE:sartor>")
+
+function(sartor_test name)
+  add_executable(${name} ${ARGN})
+  target_compile_options(${name} PRIVATE ${SARTOR_WARNINGS})
+  target_link_libraries(${name} PRIVATE sartor_test_helpers sartor_modeling sartor_db
+    sartor_surrogate GTest::gtest_main fmt::fmt nlohmann_json::nlohmann_json)
+  add_dependencies(${name} sartor)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+endfunction()
+
+sartor_test(core_test
+  modeling/core/cardinal_spline_test.cpp
+  modeling/core/section_geometry_test.cpp
+  modeling/core/topology_test.cpp
+  modeling/core/catalogue_test.cpp
+  modeling/core/feature_model_test.cpp)
+sartor_test(io_test
+  modeling/io/mesh_io_test.cpp
+  modeling/io/read_scan_test.cpp)
+sartor_test(body_test
+  modeling/body/build_mesh_test.cpp
+  modeling/body/measure_test.cpp
+  modeling/body/check_mesh_test.cpp)
+sartor_test(synth_test
+  modeling/synth/population_test.cpp
+  modeling/synth/synthesize_body_test.cpp
+  modeling/synth/simulate_scan_test.cpp)
+sartor_test(db_test db/database_test.cpp)
+sartor_test(cli_test cli/cli_test.cpp)
+
+if(SARTOR_BUILD_BENCHMARKS)
+  foreach(b bench_synth)
+    add_executable(${b} bench/${b}.cpp)
+    target_compile_options(${b} PRIVATE ${SARTOR_WARNINGS})
+    target_link_libraries(${b} PRIVATE sartor_modeling sartor_db sartor_surrogate fmt::fmt
+      nlohmann_json::nlohmann_json Threads::Threads)
+    target_compile_definitions(${b} PRIVATE SARTOR_SHARED_DATA="${SARTOR_SHARED_DATA}")
+  endforeach()
+endif()
