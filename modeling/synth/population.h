@@ -63,8 +63,10 @@ PopulationModel population_from_json(const std::string& text);
 /// The summary committed with sartor (data/ansur2_population.json, compiled in).
 const PopulationModel& builtin_population();
 
-/// \brief Draw people from a sex's distribution; draws beyond
-/// `max_mahalanobis` of the mean are redrawn so no body is implausible.
+/// \brief Draw people from a sex's distribution. Draws as rare as a one-variable
+/// draw beyond `max_mahalanobis` standard deviations (the chi-square tail of the
+/// same probability, since a many-variable draw's squared distance averages the
+/// number of variables) are redrawn, so no body is implausible.
 std::vector<Person> sample_people(const PopulationModel& model, Sex sex, int count,
                                   std::uint64_t seed, double max_mahalanobis = 3.5);
 
