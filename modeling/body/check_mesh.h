@@ -10,14 +10,19 @@ namespace sartor::modeling {
 /// The result of check_mesh.
 struct MeshCheck {
   bool is_closed = false;           ///< every edge has exactly two faces
-  bool is_manifold = false;         ///< edge- and vertex-manifold
+  bool is_manifold = false;         ///< edge- and vertex-manifold, no face repeats a vertex
   bool is_consistently_oriented = false;  ///< every shared edge is used once each way
-  int euler_characteristic = 0;     ///< V - E + F
+  int euler_characteristic = 0;     ///< V - E + F, V counting referenced vertices only
   int boundary_edges = 0;           ///< edges with one face
   int nonmanifold_edges = 0;        ///< edges with three or more faces
   int self_intersections = 0;       ///< pairs of non-adjacent faces that intersect
   double volume_mm3 = 0;            ///< signed volume (positive when outward)
   double area_mm2 = 0;              ///< total surface area
+  int nonmanifold_vertices = 0;     ///< referenced vertices whose faces form more than one fan
+  bool checked_self_intersections = false;  ///< false when the search was switched off
+                                            ///< (self_intersections is then 0)
+  /// One line: closed/manifold/oriented, V - E + F, the edge, vertex and
+  /// self-intersection counts, volume and area.
   std::string brief_report() const;
 };
 
@@ -27,7 +32,12 @@ struct CheckMeshOptions {
 };
 
 /// \brief Check a triangle mesh's topology and, optionally, self-intersections
-/// (pairs of faces that share no vertex and intersect, found with a grid).
+/// (pairs of faces that share no vertex index and intersect, touching included,
+/// found with a uniform grid and decided by exact orientation signs on positions
+/// snapped to a 2^-k mm grid, about 1e-6 mm for a body; zero-area faces are left
+/// out of that search).
+/// \param mesh #V by 3 positions (mm), #F by 3 vertex indices.
+/// \throw InvalidInputError when a face refers to a vertex that does not exist.
 MeshCheck check_mesh(const TriMesh& mesh, const CheckMeshOptions& opts = {});
 
 }  // namespace sartor::modeling

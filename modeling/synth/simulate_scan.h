@@ -3,6 +3,15 @@
 /// rays at the body mesh; occluded and grazing surface is missed (holes), range
 /// noise is added along each ray, and stray points and dense noise clusters appear
 /// away from the body. The subject stands at a random yaw and offset.
+///
+/// The booth: `towers` towers stand evenly around the booth axis (x = y = 0) at
+/// tower_distance_mm; each carries `cameras_per_tower` pinhole depth cameras that
+/// split the height 0..2100 mm into equal bands and look at the axis, the bottom
+/// camera tilted down to the feet and the top one tilted up to the head. Rays are
+/// cast on a square angular grid whose pitch is calibrated (a coarse pass, then
+/// scaled) so the body gets about target_points points. Each ray keeps its first
+/// hit only (occlusion), and only when the angle between ray and surface normal
+/// is below grazing_limit_deg.
 
 #include <cstdint>
 
@@ -18,15 +27,20 @@ struct ScanSimOptions {
   std::size_t target_points = 400'000;  ///< approximate body points returned
   double range_noise_mm = 1.0;          ///< sd of Gaussian noise along the ray
   double grazing_limit_deg = 80;        ///< rays more oblique than this miss
-  double stray_fraction = 0.004;        ///< uniform stray points in the booth, share of total
+  double stray_fraction = 0.004;        ///< uniform stray points in the booth cylinder
+                                        ///< (radius 0.92 tower_distance_mm, z 0..2200 mm),
+                                        ///< as a share of the body points
   int noise_clusters = 3;               ///< dense clusters of noise points
-  int cluster_points = 300;             ///< points in each cluster
-  double cluster_min_distance_mm = 500; ///< clusters this far or more from the body
+  int cluster_points = 300;             ///< points in each cluster (Gaussian blob, sd 15-30 mm)
+  double cluster_min_distance_mm = 500; ///< every cluster point this far or more from the
+                                        ///< body surface
   double cluster_max_distance_mm = 900; ///< and no farther
   bool random_pose = true;              ///< random yaw in [0, 360) and xy offset
   double max_offset_mm = 50;            ///< offset range when random_pose
   double yaw_deg = 0;                   ///< fixed yaw when !random_pose
-  bool floor_patch = false;             ///< add a patch of floor points around the feet
+  bool floor_patch = false;             ///< add a patch of floor points around the feet:
+                                        ///< a disc of radius 450 mm at z = 0 (plus range
+                                        ///< noise), 5% as many points as the body
 };
 
 /// What the scanner did, beside the points.
@@ -38,12 +52,20 @@ struct ScanSimResult {
   std::size_t floor_points = 0;    ///< floor patch points
   double yaw_deg = 0;              ///< yaw applied to the subject (about z)
   Vec3 offset = Vec3::Zero();      ///< offset applied after the yaw (z = 0)
-  double missed_area_fraction = 0; ///< share of the surface area no camera saw
+  double missed_area_fraction = 0; ///< share of the surface area no camera saw, by whole
+                                   ///< triangles: a face with any kept hit counts as seen
 };
 
 /// \brief Scan a mesh (mm, z up, soles at z = 0, facing +x).
-/// \param seed seeds all randomness; the same seed gives the same scan.
-/// \throw InvalidInputError for an empty mesh or invalid options.
+/// \param body #V by 3 vertices (mm) and #F by 3 outward faces.
+/// \param seed seeds all randomness; the same seed gives the same scan (with any
+/// thread count and standard library).
+/// \return the points in random order, with how many are body, floor, stray and
+/// cluster points. The body is posed first: yaw about the z axis through the
+/// origin, then the xy offset.
+/// \throw InvalidInputError for an empty mesh, bad face indices, invalid options
+/// ("Violated constraint: ScanSimOptions::towers >= 1"), or a body that reaches
+/// the towers or that no camera sees.
 ScanSimResult simulate_scan(const TriMesh& body, const ScanSimOptions& opts = {},
                             std::uint64_t seed = 1);
 
