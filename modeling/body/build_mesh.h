@@ -1,1 +1,44 @@
 #pragma once
+/// \file From a feature model to its rings and its mesh on the fixed template.
+
+#include <vector>
+
+#include "modeling/body/template_mesh.h"
+#include "modeling/core/feature_model.h"
+
+namespace sartor::modeling {
+
+/// Height of a capped part's tip pole above its last section, in mean radii.
+inline constexpr double kCapHeight = 0.4;
+
+/// Every ring of one body, evaluated: the surface the model describes.
+struct BodyRings {
+  std::vector<std::vector<Section>> frames;  ///< [part][ring]: the (interpolated) section
+  std::vector<std::vector<Points>> points;   ///< [part][ring]: #S by 3 sample positions, mm
+  std::vector<std::vector<double>> angles;   ///< [part]: in-plane sample angles, radians
+  Points seam;                               ///< #m by 3 crotch-seam vertices, front to back
+  std::vector<Vec3> poles;                   ///< [part]: tip pole (NaN when not capped)
+};
+
+/// \brief Evaluate every ring of a model: each section's closed cardinal spline
+/// sampled at the part's ring angles (torso: equal angles; a child part: the
+/// angles of its junction ring in its first section's frame, so rings line up).
+/// \pre validate_model(tmpl.topology(), model) passes.
+BodyRings evaluate_rings(const FeatureModel& model,
+                         const BodyTemplate& tmpl = BodyTemplate::builtin());
+
+/// \brief The body mesh: template connectivity, positions from the rings.
+/// \return #V by 3 vertices (mm) and the template's faces
+TriMesh build_mesh(const FeatureModel& model, const BodyTemplate& tmpl = BodyTemplate::builtin());
+
+/// The same mesh from already evaluated rings.
+TriMesh assemble_mesh(const BodyRings& rings, const BodyTemplate& tmpl = BodyTemplate::builtin());
+
+/// \brief The body as an OpenMesh mesh (a copy of the template with this body's
+/// positions).
+OMesh build_openmesh(const FeatureModel& model, const BodyTemplate& tmpl = BodyTemplate::builtin());
+
+/// Ring positions of one section (mm) at the given in-plane angles.
+Points ring_points(const Section& section, const std::vector<double>& angles);
+
+}  // namespace sartor::modeling

@@ -3,6 +3,7 @@
 /// z up, soles at z = 0, the body faces +x, +y is the body's left.
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <cstdint>
 
 namespace sartor::modeling {

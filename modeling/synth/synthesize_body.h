@@ -1,1 +1,49 @@
 #pragma once
+/// \file Synthesis of a body from one person's measurements (an ANSUR II row, or a
+/// sample of the population model): a feature model whose own measured values
+/// match them. Each targeted section's breadth, depth and girth are solved by
+/// least squares with Ceres (superellipse-based anatomical sections: bust, shoulder
+/// blades, abdomen, buttocks); levels are set directly; lengths over the surface
+/// are matched by secant steps; an outer loop re-measures the whole body and
+/// corrects every target until all agree.
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "modeling/body/measure.h"
+#include "modeling/core/feature_model.h"
+#include "modeling/synth/population.h"
+
+namespace sartor::modeling {
+
+/// Options of synthesize_body.
+struct SynthesisOptions {
+  double arm_abduction_deg = 30;   ///< arms away from the body, 15-45 (scanning posture)
+  double stance_width_mm = 0;      ///< ankle centre distance; 0: 0.11 of stature
+  int max_iterations = 12;         ///< outer re-measure loops
+  double tolerance_mm = 0.3;       ///< stop when every target is this close
+};
+
+/// A synthesised body and how well it matches its targets.
+struct SynthesisResult {
+  FeatureModel model;
+  BodyMeasurement measured;                 ///< measure(model)
+  std::map<std::string, double> targets;    ///< catalogue name -> target (mm)
+  std::map<std::string, double> errors;     ///< catalogue name -> measured - target
+  double max_abs_error_mm = 0;
+  std::string worst;                        ///< the target with the largest error
+  int iterations = 0;
+  std::string brief_report() const;
+};
+
+/// \brief The catalogue measurements an ANSUR row determines: every entry marked
+/// ansur_counterpart whose ANSUR column the person has.
+std::map<std::string, double> ansur_targets(const Person& person);
+
+/// \brief Build a body matching a person's measurements.
+/// \throw InvalidInputError when stature or a required girth is missing or
+/// non-positive.
+SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& opts = {});
+
+}  // namespace sartor::modeling
