@@ -138,12 +138,13 @@ std::pair<double, double> torso_extremum(const Ctx& c, double z0, double z1, boo
 }
 
 // Largest girth of a limb part's (interpolated) rings whose centre lies in
-// [z0, z1].
+// [z0, z1], from its first section on.
 double limb_max_girth(const Ctx& c, int part, double z0, double z1) {
   const auto& pts = c.R.points[part];
   const auto& fr = c.R.frames[part];
   double best = kNaN;
-  for (int r = 0; r + 1 < int(pts.size()); ++r) {
+  // From the part's first own section: the junction ring lies on the parent.
+  for (int r = 1; r + 1 < int(pts.size()); ++r) {
     for (int k = 0; k <= kSubsteps; ++k) {
       const double f = double(k) / kSubsteps;
       const Points ring = (1 - f) * pts[r] + f * pts[r + 1];
@@ -395,7 +396,14 @@ BodyMeasurement measure_rings(const BodyRings& R, const BodyTemplate& T) {
     for (int i = 0; i < m; ++i) path.push_back(R.seam.row(i).transpose());
     Points2 prof(int(path.size()), 2);
     for (int i = 0; i < int(path.size()); ++i) prof(i, 0) = path[i].x(), prof(i, 1) = path[i].z();
-    set("crotch_length", hull_perimeter(prof) - (path[0] - path[1]).norm());
+    (void)prof;
+    // Surface path: front column down, the seam, back column up.
+    std::vector<Vec3> line{c.torso_at(zo, 0)};
+    for (int r = 0; c.torso_z[r] < zo; ++r) line.insert(line.begin() + 1, c.torso_pt(r, 0));
+    for (int i = 0; i < m; ++i) line.push_back(R.seam.row(i).transpose());
+    for (int r = 0; c.torso_z[r] < zo; ++r) line.push_back(c.torso_pt(r, S / 2));
+    line.push_back(c.torso_at(zo, S / 2));
+    set("crotch_length", polyline_length(line));
   }
   {
     // Vertical trunk girth: a closed tape from the middle of the right shoulder
@@ -404,7 +412,22 @@ BodyMeasurement measure_rings(const BodyRings& R, const BodyTemplate& T) {
     // lateral offset falling linearly from the shoulder's to zero at the crotch,
     // and bridges hollows: the girth is the convex-hull perimeter of those
     // crossings in the tape's plane.
-    const Vec3 mid = 0.5 * (L["side_neck_right"] + L["acromion_right"]);
+    // The middle of the shoulder, on the surface: half-way along the shoulder
+    // line (the torso's right lateral column from the neck base to the acromion).
+    Vec3 mid = L["acromion_right"];
+    {
+      std::vector<Vec3> line;
+      for (int r = top; r >= acro; --r) line.push_back(c.torso_pt(r, 3 * S / 4));
+      double half = 0.5 * polyline_length(line), run = 0;
+      for (std::size_t i = 1; i < line.size(); ++i) {
+        const double seg = (line[i] - line[i - 1]).norm();
+        if (run + seg >= half) {
+          mid = line[i - 1] + (line[i] - line[i - 1]) * ((half - run) / std::max(seg, 1e-9));
+          break;
+        }
+        run += seg;
+      }
+    }
     const double y_top = mid.y(), z_top = mid.z();
     auto crossings = [&](int r, double y, std::vector<Vec3>& out) {
       const Points& ring = R.points[0][r];
@@ -432,7 +455,17 @@ BodyMeasurement measure_rings(const BodyRings& R, const BodyTemplate& T) {
       const Vec3 d = pts[i] - L["crotch"];
       plane(i, 0) = d.x(), plane(i, 1) = d.dot(up);
     }
-    set("vertical_trunk_girth", hull_perimeter(plane));
+    (void)plane;
+    {
+      std::vector<Vec3> fr, bk;
+      for (std::size_t i = 2; i < pts.size(); ++i) (pts[i].x() >= 0 ? fr : bk).push_back(pts[i]);
+      std::vector<Vec3> loop{L["crotch"]};
+      for (auto& p : fr) loop.push_back(p);
+      loop.push_back(mid);
+      for (auto it = bk.rbegin(); it != bk.rend(); ++it) loop.push_back(*it);
+      loop.push_back(L["crotch"]);
+      set("vertical_trunk_girth", polyline_length(loop));
+    }
     if (std::getenv("SARTOR_DEBUG_VTG")) {
       for (int i = 0; i < int(pts.size()); ++i) fprintf(stderr, "vtg %d %.0f %.0f %.0f\n", i, pts[i].x(), pts[i].y(), pts[i].z());
     }

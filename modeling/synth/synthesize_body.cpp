@@ -98,6 +98,9 @@ struct TorsoSectionPlan {
   double front_share = 0.5;                        // af / (af + ab)
   std::vector<Bump> bumps;
   double x[5] = {110, 110, 150, 2.5, 0};           // af, ab, b, n, tension: warm start
+  // The last fit, reused while the targets stay the same.
+  double fitted_for[3] = {NAN, NAN, NAN};
+  Eigen::VectorXd fitted_radii;
 };
 
 struct SectionCost {
@@ -119,8 +122,11 @@ struct SectionCost {
 
 // Returns the key-point radii; the fitted tension is plan.x[4].
 Eigen::VectorXd fit_torso_section(TorsoSectionPlan& plan, int K, int S) {
+  if (plan.fitted_radii.size() == K && plan.fitted_for[0] == plan.breadth &&
+      plan.fitted_for[1] == plan.depth && plan.fitted_for[2] == plan.girth)
+    return plan.fitted_radii;
   ceres::Problem problem;
-  auto* cost = new ceres::NumericDiffCostFunction<SectionCost, ceres::CENTRAL, 5, 5>(
+  auto* cost = new ceres::NumericDiffCostFunction<SectionCost, ceres::FORWARD, 5, 5>(
       new SectionCost{&plan, K, S});
   problem.AddResidualBlock(cost, nullptr, plan.x);
   for (int i = 0; i < 3; ++i) problem.SetParameterLowerBound(plan.x, i, 5.0);
@@ -129,13 +135,16 @@ Eigen::VectorXd fit_torso_section(TorsoSectionPlan& plan, int K, int S) {
   problem.SetParameterLowerBound(plan.x, 4, -1.0);
   problem.SetParameterUpperBound(plan.x, 4, 0.5);
   ceres::Solver::Options options;
-  options.max_num_iterations = 30;
-  options.function_tolerance = 1e-10;
+  options.max_num_iterations = 25;
+  options.function_tolerance = 1e-9;
+  options.parameter_tolerance = 1e-9;
   options.logging_type = ceres::SILENT;
   options.minimizer_progress_to_stdout = false;
   ceres::Solver::Summary summary;
   ceres::Solve(options, &problem, &summary);
-  return torso_radii(K, plan.x[0], plan.x[1], plan.x[2], plan.x[3], plan.bumps);
+  plan.fitted_for[0] = plan.breadth, plan.fitted_for[1] = plan.depth, plan.fitted_for[2] = plan.girth;
+  plan.fitted_radii = torso_radii(K, plan.x[0], plan.x[1], plan.x[2], plan.x[3], plan.bumps);
+  return plan.fitted_radii;
 }
 
 // Radii of an ellipse-like limb section (half-axes a along the reference, b along
@@ -366,34 +375,28 @@ FeatureModel build_model(Plan& q) {
   q.across = across0;
   torso_section("acromion", q.acro, q.z_acro, false);
 
-  // Neck base: an ellipse in a plane through suprasternale (front) and cervicale
-  // (back); its breadth is set, its depth solved for the girth.
+  // Neck base: a plane section through suprasternale (front) and cervicale
+  // (back), tilted between them. Its front reaches further from the neck's axis
+  // than its back (the notch dips forward), which lifts the side neck points
+  // above the mid-height of the two. Breadth is set; depth is solved for girth.
   const double x_nb = -0.12 * q.bust.depth;
   Section nb;
   {
-    const int Kn = topo.parts[topo.part("neck")].key_points;
-    (void)Kn;
+    constexpr double kFront = 0.62;  // share of the in-plane depth in front of the axis
     const double b = q.neck_base_b / 2;
-    double lo = 20, hi = 120;
-    Eigen::VectorXd r;
+    auto radii_for = [&](double a) {
+      return torso_radii(Kt, 2 * a * kFront, 2 * a * (1 - kFront), b, 2.0, {});
+    };
+    double lo = 15, hi = 150;
     for (int it = 0; it < 40; ++it) {
       const double a = 0.5 * (lo + hi);
-      r = limb_radii(Kt, St, a, b, 1.0);
-      // limb_radii normalises girth; recompute with the true axes instead.
-      Eigen::VectorXd rr(Kt);
-      for (int k = 0; k < Kt; ++k) {
-        const double th = 2 * kPi * k / Kt;
-        rr[k] = a * b / std::hypot(b * std::cos(th), a * std::sin(th));
-      }
-      const double gg = hull_perimeter(ring_polygon(rr, 0, St));
-      if (gg < q.neck_base_g) lo = a; else hi = a;
-      r = rr;
+      (hull_perimeter(ring_polygon(radii_for(a), 0, St)) < q.neck_base_g ? lo : hi) = a;
     }
-    const double a = r[0];
-    const double dz = q.z_ce - q.z_su;
-    const double sphi = std::clamp(dz / (2 * a), -0.8, 0.8);
+    const double a = 0.5 * (lo + hi);
+    const Eigen::VectorXd r = radii_for(a);
+    const double sphi = std::clamp((q.z_ce - q.z_su) / (2 * a), -0.8, 0.8);
     const double phi = std::asin(sphi);
-    const Vec3 centre(x_nb, 0, 0.5 * (q.z_ce + q.z_su));
+    const Vec3 centre(x_nb, 0, q.z_su + 2 * a * kFront * sphi);
     const Vec3 ref(std::cos(phi), 0, -std::sin(phi));
     const Vec3 n(std::sin(phi), 0, std::cos(phi));
     nb = make_section(centre, n, ref, r);
@@ -651,23 +654,26 @@ SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& op
     const double x0 = c.var(q);
     const double band = c.slope == 1 && x0 > 100 ? 0.15 * x0 : 2.0 * std::abs(x0);
     c.lo = x0 - band, c.hi = x0 + band;
-    if (c.target == "crotch_length") c.lo = 0.3 * q.lobe_x, c.hi = 1.2 * q.lobe_x;
-    if (c.target == "vertical_trunk_girth") c.lo = 0.85, c.hi = 1.3;
+    if (c.target == "crotch_length") c.lo = 0.3 * q.lobe_x, c.hi = 2.0 * q.lobe_x;
+    if (c.target == "vertical_trunk_girth") c.lo = 0.8, c.hi = 1.4;
   }
 
   const Topology& topo = builtin_topology();
   (void)topo;
   for (int it = 1; it <= opts.max_iterations; ++it) {
     res.model = build_model(q);
-    // Soles on the floor.
-    {
-      const BodyRings raw = evaluate_rings(res.model);
-      double zmin = 1e18;
-      for (const auto& part : raw.points)
-        for (const auto& ring : part) zmin = std::min(zmin, ring.col(2).minCoeff());
-      for (auto& s : res.model.sections) s.centre.z() -= zmin;
-    }
-    const BodyRings rings = evaluate_rings(res.model);
+    // Soles on the floor: shift the evaluated rings (and the model) down.
+    BodyRings rings = evaluate_rings(res.model);
+    double zmin = 1e18;
+    for (const auto& part : rings.points)
+      for (const auto& ring : part) zmin = std::min(zmin, ring.col(2).minCoeff());
+    for (auto& sct : res.model.sections) sct.centre.z() -= zmin;
+    for (auto& part : rings.points)
+      for (auto& ring : part) ring.col(2).array() -= zmin;
+    for (auto& part : rings.frames)
+      for (auto& f : part) f.centre.z() -= zmin;
+    rings.seam.col(2).array() -= zmin;
+    for (auto& p : rings.poles) p.z() -= zmin;
     res.measured = measure_rings(rings);
     res.iterations = it;
     // Arms must hang clear of the torso: move the shoulder joints out.
@@ -681,6 +687,11 @@ SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& op
     }
     res.max_abs_error_mm = worst;
     if ((worst <= opts.tolerance_mm && pen == 0) || it == opts.max_iterations) break;
+
+    // Stop when no control moves any more: the rest are pinned at their bounds
+    // (targets no body of this topology meets together, such as a girth beyond
+    // the box of its breadth and depth).
+    double largest_step = 0;
     for (auto& c : controls) {
       const double m = res.measured.values.values[cat.index(c.target)];
       double& x = c.var(q);
@@ -690,9 +701,12 @@ SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& op
         if (s * c.slope > 0 && std::abs(s) > 0.2 * std::abs(c.slope) && std::abs(s) < 5 * std::abs(c.slope)) slope = s;
       }
       c.prev_x = x, c.prev_m = m;
+      const double before = x;
       x = std::clamp(x + (res.targets[c.target] - m) / slope, c.lo, c.hi);
+      largest_step = std::max(largest_step, std::abs((x - before) * slope));
       if (std::getenv("SARTOR_DEBUG_SYNTH")) fprintf(stderr, "it %d %s m=%.2f t=%.2f x=%.3f slope=%.3f\n", it, c.target.c_str(), m, res.targets[c.target], x, slope);
     }
+    if (pen == 0 && largest_step < 0.05) break;
   }
   res.model.landmarks = res.measured.landmarks;
   return res;
