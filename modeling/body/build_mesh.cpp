@@ -30,16 +30,19 @@ Section ring_section(const Topology& t, const FeatureModel& model, const BodyTem
                                      model.sections[next], ring.f);
 }
 
-// Angles of a junction ring's points about a section's centre in its frame,
+// Angles of a junction ring's points about its centroid in a section's frame,
 // unwrapped to increase; equal angles from the first point's when the ring is
 // not star-shaped there.
 std::vector<double> junction_angles(const Points& loop, const Section& s) {
   const int n = int(loop.rows());
   const Vec3 side = s.side();
+  // About the loop's own centroid: the section's centre may project outside a
+  // junction loop that lies on the parent's side (an armhole).
+  const Vec3 centre = loop.colwise().mean().transpose();
   std::vector<double> a(n);
   bool ok = true;
   for (int k = 0; k < n; ++k) {
-    const Vec3 d = loop.row(k).transpose() - s.centre;
+    const Vec3 d = loop.row(k).transpose() - centre;
     const double raw = std::atan2(d.dot(side), d.dot(s.reference));
     if (k == 0) {
       a[k] = raw;

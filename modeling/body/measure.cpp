@@ -5,8 +5,6 @@
 #include <functional>
 #include <limits>
 #include <optional>
-#include <cstdio>
-#include <cstdlib>
 
 #include "modeling/core/errors.h"
 #include "modeling/core/section_geometry.h"
@@ -386,18 +384,9 @@ BodyMeasurement measure_rings(const BodyRings& R, const BodyTemplate& T) {
         return polyline_length(path) + leg_line(s, outer_leg[s]);
       }));
   {
-    // Crotch length: a tape from the centre front at omphalion height down through
-    // the crotch and up to the centre back, bridging the hollows of the back and
-    // buttocks: the convex hull of the centre-line profile (x, z) less the chord
-    // across its top, which joins the two omphalion points.
+    // Crotch length: over the surface from the centre front at omphalion height
+    // down the front centre line, along the crotch seam, and up the back.
     const double zo = c.ring_z("omphalion");
-    std::vector<Vec3> path{c.torso_at(zo, 0), c.torso_at(zo, S / 2)};
-    for (int r = 0; c.torso_z[r] < zo; ++r) path.push_back(c.torso_pt(r, 0)), path.push_back(c.torso_pt(r, S / 2));
-    for (int i = 0; i < m; ++i) path.push_back(R.seam.row(i).transpose());
-    Points2 prof(int(path.size()), 2);
-    for (int i = 0; i < int(path.size()); ++i) prof(i, 0) = path[i].x(), prof(i, 1) = path[i].z();
-    (void)prof;
-    // Surface path: front column down, the seam, back column up.
     std::vector<Vec3> line{c.torso_at(zo, 0)};
     for (int r = 0; c.torso_z[r] < zo; ++r) line.insert(line.begin() + 1, c.torso_pt(r, 0));
     for (int i = 0; i < m; ++i) line.push_back(R.seam.row(i).transpose());
@@ -406,12 +395,10 @@ BodyMeasurement measure_rings(const BodyRings& R, const BodyTemplate& T) {
     set("crotch_length", polyline_length(line));
   }
   {
-    // Vertical trunk girth: a closed tape from the middle of the right shoulder
-    // (half-way between the side neck point and the acromion) down the front,
-    // through the crotch and up the back. The tape crosses each torso ring at a
-    // lateral offset falling linearly from the shoulder's to zero at the crotch,
-    // and bridges hollows: the girth is the convex-hull perimeter of those
-    // crossings in the tape's plane.
+    // Vertical trunk girth: over the surface from the middle of the right
+    // shoulder down the front (over the bust point), through the crotch and up
+    // the back (over the buttock). The path crosses each torso ring at a lateral
+    // offset falling linearly from the shoulder's to zero at the crotch.
     // The middle of the shoulder, on the surface: half-way along the shoulder
     // line (the torso's right lateral column from the neck base to the acromion).
     Vec3 mid = L["acromion_right"];
@@ -449,26 +436,14 @@ BodyMeasurement measure_rings(const BodyRings& R, const BodyTemplate& T) {
       if (z > z_top) break;
       crossings(r, y_top * (z - z_crotch) / (z_top - z_crotch), pts);
     }
-    const Vec3 up = Vec3(0, mid.y() - L["crotch"].y(), mid.z() - L["crotch"].z()).normalized();
-    Points2 plane(int(pts.size()), 2);
-    for (int i = 0; i < int(pts.size()); ++i) {
-      const Vec3 d = pts[i] - L["crotch"];
-      plane(i, 0) = d.x(), plane(i, 1) = d.dot(up);
-    }
-    (void)plane;
-    {
-      std::vector<Vec3> fr, bk;
-      for (std::size_t i = 2; i < pts.size(); ++i) (pts[i].x() >= 0 ? fr : bk).push_back(pts[i]);
-      std::vector<Vec3> loop{L["crotch"]};
-      for (auto& p : fr) loop.push_back(p);
-      loop.push_back(mid);
-      for (auto it = bk.rbegin(); it != bk.rend(); ++it) loop.push_back(*it);
-      loop.push_back(L["crotch"]);
-      set("vertical_trunk_girth", polyline_length(loop));
-    }
-    if (std::getenv("SARTOR_DEBUG_VTG")) {
-      for (int i = 0; i < int(pts.size()); ++i) fprintf(stderr, "vtg %d %.0f %.0f %.0f\n", i, pts[i].x(), pts[i].y(), pts[i].z());
-    }
+    std::vector<Vec3> front, back;
+    for (std::size_t i = 2; i < pts.size(); ++i) (pts[i].x() >= 0 ? front : back).push_back(pts[i]);
+    std::vector<Vec3> loop{L["crotch"]};
+    loop.insert(loop.end(), front.begin(), front.end());
+    loop.push_back(mid);
+    loop.insert(loop.end(), back.rbegin(), back.rend());
+    loop.push_back(L["crotch"]);
+    set("vertical_trunk_girth", polyline_length(loop));
   }
   set("neck_to_bust", both([&](int s) {
         const Vec3 a = s == 0 ? L["side_neck_left"] : L["side_neck_right"];

@@ -95,6 +95,9 @@ SectionStats stats_of(const Eigen::VectorXd& radii, int S, double tension = 0) {
 // superellipse parameters (Ceres, numeric derivatives of the ring polygon).
 struct TorsoSectionPlan {
   double breadth = 300, depth = 220, girth = 850;  // targets, mm
+  double depth_scale = 1;                          // applied to `depth` (trunk depth control)
+  double w_breadth = 1;                            // weight of the breadth target (a prior when small)
+  double eff_depth() const { return depth * depth_scale; }
   double front_share = 0.5;                        // af / (af + ab)
   std::vector<Bump> bumps;
   double x[5] = {110, 110, 150, 2.5, 0};           // af, ab, b, n, tension: warm start
@@ -109,8 +112,8 @@ struct SectionCost {
   bool operator()(const double* const x, double* residual) const {
     const Eigen::VectorXd r = torso_radii(K, x[0], x[1], x[2], x[3], plan->bumps);
     const SectionStats st = stats_of(r, S, x[4]);
-    residual[0] = st.breadth - plan->breadth;
-    residual[1] = st.depth - plan->depth;
+    residual[0] = plan->w_breadth * (st.breadth - plan->breadth);
+    residual[1] = st.depth - plan->eff_depth();
     residual[2] = 4.0 * (st.girth - plan->girth);
     residual[3] = 0.1 * (x[0] - plan->front_share * (x[0] + x[1]));
     residual[4] = 5.0 * x[4];  // prefer Catmull-Rom; loosen only when a girth needs it
@@ -123,7 +126,7 @@ struct SectionCost {
 // Returns the key-point radii; the fitted tension is plan.x[4].
 Eigen::VectorXd fit_torso_section(TorsoSectionPlan& plan, int K, int S) {
   if (plan.fitted_radii.size() == K && plan.fitted_for[0] == plan.breadth &&
-      plan.fitted_for[1] == plan.depth && plan.fitted_for[2] == plan.girth)
+      plan.fitted_for[1] == plan.eff_depth() && plan.fitted_for[2] == plan.girth)
     return plan.fitted_radii;
   ceres::Problem problem;
   auto* cost = new ceres::NumericDiffCostFunction<SectionCost, ceres::FORWARD, 5, 5>(
@@ -142,7 +145,7 @@ Eigen::VectorXd fit_torso_section(TorsoSectionPlan& plan, int K, int S) {
   options.minimizer_progress_to_stdout = false;
   ceres::Solver::Summary summary;
   ceres::Solve(options, &problem, &summary);
-  plan.fitted_for[0] = plan.breadth, plan.fitted_for[1] = plan.depth, plan.fitted_for[2] = plan.girth;
+  plan.fitted_for[0] = plan.breadth, plan.fitted_for[1] = plan.eff_depth(), plan.fitted_for[2] = plan.girth;
   plan.fitted_radii = torso_radii(K, plan.x[0], plan.x[1], plan.x[2], plan.x[3], plan.bumps);
   return plan.fitted_radii;
 }
@@ -220,7 +223,7 @@ struct Plan {
   double z_crotch, z_hip, z_omph, z_waist, z_underbust, z_bust, z_axilla, z_acro, z_su, z_ce;
   double z_knee, z_ankle;
   TorsoSectionPlan hip, omph, waist, underbust, bust, armpit, across, acro, shoulder;
-  double upper_depth_factor = 1.0;  // across / shoulder-slope depth: vertical trunk girth
+  double trunk_depth_factor = 1.0;  // depth of the untargeted trunk sections: vertical trunk girth
   double crotch_pinch = 30;         // front and back radius of the crotch ring
   double lobe_x = 90, lobe_y = 85;  // crotch ring: the two thigh lobes' half-axes
   double thigh_g, lower_thigh_g, mid_thigh_g, knee_g, calf_g, ankle_g;
@@ -274,6 +277,10 @@ Plan initial_plan(const Person& p, const SynthesisOptions& opts) {
   torso(q.bust, bustB, bustD, bustG, f ? 0.56 : 0.50,
         f ? std::vector<Bump>{{25, 0.10, 14}, {-25, 0.10, 14}, {0, -0.04, 8}, {150, 0.03, 20}, {-150, 0.03, 20}}
           : std::vector<Bump>{{30, 0.04, 18}, {-30, 0.04, 18}, {150, 0.03, 20}, {-150, 0.03, 20}});
+  // ANSUR's chest breadth is taken between the arms and is often too narrow for
+  // the measured girth and depth (girth > 2 (breadth + depth) for a third of
+  // men, impossible for a convex section): it is only a prior here.
+  q.bust.w_breadth = 0.15;
   torso(q.omph, omB, omD, omG, 0.55, {{0, 0.03, 35}, {180, -0.03, 20}});
   torso(q.hip, hipB, hipD, hipG, 0.42, {{155, 0.05, 18}, {-155, 0.05, 18}, {180, -0.03, 8}, {0, 0.02, 30}});
   // The natural waist is the smallest girth between hip and bust. Where the navel
@@ -337,7 +344,7 @@ FeatureModel build_model(Plan& q) {
       r = fit_torso_section(plan, Kt, St);
     } else {
       // Only breadth and depth are set: an exponent-2.5 superellipse.
-      plan.x[0] = plan.front_share * plan.depth, plan.x[1] = (1 - plan.front_share) * plan.depth;
+      plan.x[0] = plan.front_share * plan.eff_depth(), plan.x[1] = (1 - plan.front_share) * plan.eff_depth();
       plan.x[2] = plan.breadth / 2, plan.x[3] = 2.5, plan.x[4] = 0;
       r = torso_radii(Kt, plan.x[0], plan.x[1], plan.x[2], plan.x[3], plan.bumps);
     }
@@ -357,7 +364,17 @@ FeatureModel build_model(Plan& q) {
     }
     r[0] = q.crotch_pinch, r[Kt / 2] = q.crotch_pinch;
     sec("crotch") = make_section(Vec3(0, 0, q.z_crotch), Z, X, r);
+    // A tight spline: between the pinch and the lobes a loose one overshoots
+    // and loops about the centre.
+    sec("crotch").tension = 0.5;
   }
+  // The trunk sections no survey depth fixes follow one depth factor, the lever
+  // of the vertical trunk girth.
+  // The shoulder rings take it fully (the tape's path over the shoulder), the
+  // others by its square root.
+  for (TorsoSectionPlan* t : {&q.waist, &q.underbust, &q.across, &q.shoulder})
+    t->depth_scale = std::sqrt(q.trunk_depth_factor);
+  q.acro.depth_scale = q.trunk_depth_factor;
   torso_section("hip", q.hip, q.z_hip, true);
   torso_section("omphalion", q.omph, q.z_omph, true);
   torso_section("waist", q.waist, q.z_waist, true);
@@ -367,12 +384,8 @@ FeatureModel build_model(Plan& q) {
 
   // Upper torso: the across, acromion and shoulder-slope rings tilt forward-down
   // towards the neck base, whose front (suprasternale) may lie below the acromion.
-  const TorsoSectionPlan across0 = q.across, shoulder0 = q.shoulder;
-  q.across.depth = across0.depth * q.upper_depth_factor;
-  q.shoulder.depth = shoulder0.depth * q.upper_depth_factor;
   const double z_across = 0.5 * (q.z_axilla + q.z_acro);
   torso_section("across", q.across, z_across, false);
-  q.across = across0;
   torso_section("acromion", q.acro, q.z_acro, false);
 
   // Neck base: a plane section through suprasternale (front) and cervicale
@@ -382,7 +395,7 @@ FeatureModel build_model(Plan& q) {
   const double x_nb = -0.12 * q.bust.depth;
   Section nb;
   {
-    constexpr double kFront = 0.62;  // share of the in-plane depth in front of the axis
+    constexpr double kFront = 0.5;  // share of the in-plane depth in front of the axis
     const double b = q.neck_base_b / 2;
     auto radii_for = [&](double a) {
       return torso_radii(Kt, 2 * a * kFront, 2 * a * (1 - kFront), b, 2.0, {});
@@ -414,7 +427,7 @@ FeatureModel build_model(Plan& q) {
     ac.reference = Vec3(std::cos(phi), 0, -std::sin(phi));
     // Shoulder slope: half-way up from the acromion to the neck base, tilted half-way.
     const double z_ss = 0.5 * (q.z_acro + nb.centre.z());
-    TorsoSectionPlan sp = q.shoulder;
+    TorsoSectionPlan& sp = q.shoulder;
     torso_section("shoulder_slope", sp, z_ss, false);
     Section& ss = sec("shoulder_slope");
     const double phi_nb = std::atan2(nb.normal.x(), nb.normal.z());
@@ -429,7 +442,6 @@ FeatureModel build_model(Plan& q) {
     acr.normal = Vec3(std::sin(pha), 0, std::cos(pha));
     acr.reference = Vec3(std::cos(pha), 0, -std::sin(pha));
   }
-  q.shoulder = shoulder0;
 
   // Neck and head: rings parallel to the neck base, then level head rings.
   const double hs = q.H / 1700.0;
@@ -538,7 +550,17 @@ FeatureModel build_model(Plan& q) {
       if (side == 1) r = mirror(r);
       sec(base + "_" + sn) = make_section(J + s * d, d, X, r);
     };
-    ring("deltoid", 0.18 * q.L_upper, q.deltoid_g, 1.1);
+    // The deltoid ring caps the armhole: just outside the hole (on the torso's
+    // side between the armpit and acromion rings), its plane half-way between
+    // the hole's and the arm's, so the junction band neither folds nor twists.
+    {
+      const Section& across = sec("across");
+      const Vec3 hole(0, sy * (across.radii[Kt / 4] + q.joint_y_extra), across.centre.z() - 0.15 * r_d);
+      const Vec3 nd = unit(Vec3(0, sy, 0) + d);
+      Eigen::VectorXd r = limb_radii(Ka, Sa, 1.1, 1.0, q.deltoid_g);
+      if (side == 1) r = mirror(r);
+      sec("deltoid_" + sn) = make_section(hole + 0.65 * r_d * nd, nd, X, r);
+    }
     ring("upper_arm", 0.50 * q.L_upper, q.upper_arm_g, 1.0);
     ring("elbow", q.L_upper, q.elbow_g, 1.05);
     ring("forearm", q.L_upper + 0.28 * q.L_lower, q.forearm_g, 1.15);
@@ -622,7 +644,6 @@ SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& op
       {"crotch_height", [](Plan& p) -> double& { return p.z_crotch; }, 1},
       {"knee_height", [](Plan& p) -> double& { return p.z_knee; }, 1},
       {"bust_girth", [](Plan& p) -> double& { return p.bust.girth; }, 1},
-      {"bust_breadth", [](Plan& p) -> double& { return p.bust.breadth; }, 1},
       {"bust_depth", [](Plan& p) -> double& { return p.bust.depth; }, 1},
       {"omphalion_waist_girth", [](Plan& p) -> double& { return p.omph.girth; }, 1},
       {"waist_breadth", [](Plan& p) -> double& { return p.omph.breadth; }, 1},
@@ -643,7 +664,7 @@ SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& op
       {"upper_arm_length", [](Plan& p) -> double& { return p.L_upper; }, 1},
       {"arm_length", [](Plan& p) -> double& { return p.L_lower; }, 1},
       {"crotch_length", [](Plan& p) -> double& { return p.crotch_pinch; }, 2},
-      {"vertical_trunk_girth", [](Plan& p) -> double& { return p.upper_depth_factor; }, 150},
+      {"vertical_trunk_girth", [](Plan& p) -> double& { return p.trunk_depth_factor; }, 250},
   };
   // Only controls whose target the person has.
   std::erase_if(controls, [&](const Control& c) { return !res.targets.count(c.target); });
@@ -654,8 +675,8 @@ SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& op
     const double x0 = c.var(q);
     const double band = c.slope == 1 && x0 > 100 ? 0.15 * x0 : 2.0 * std::abs(x0);
     c.lo = x0 - band, c.hi = x0 + band;
-    if (c.target == "crotch_length") c.lo = 0.3 * q.lobe_x, c.hi = 2.0 * q.lobe_x;
-    if (c.target == "vertical_trunk_girth") c.lo = 0.8, c.hi = 1.4;
+    if (c.target == "crotch_length") c.lo = 0.5 * q.lobe_x, c.hi = 2.0 * q.lobe_x;
+    if (c.target == "vertical_trunk_girth") c.lo = 0.8, c.hi = 1.8;
   }
 
   const Topology& topo = builtin_topology();
@@ -704,7 +725,6 @@ SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& op
       const double before = x;
       x = std::clamp(x + (res.targets[c.target] - m) / slope, c.lo, c.hi);
       largest_step = std::max(largest_step, std::abs((x - before) * slope));
-      if (std::getenv("SARTOR_DEBUG_SYNTH")) fprintf(stderr, "it %d %s m=%.2f t=%.2f x=%.3f slope=%.3f\n", it, c.target.c_str(), m, res.targets[c.target], x, slope);
     }
     if (pen == 0 && largest_step < 0.05) break;
   }
