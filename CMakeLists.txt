@@ -69,6 +69,7 @@ add_library(sartor_modeling
   modeling/io/mesh_io.cpp
   modeling/io/read_scan.cpp
   modeling/io/model_io.cpp
+  modeling/io/measurements_io.cpp
   modeling/body/template_mesh.cpp
   modeling/body/build_mesh.cpp
   modeling/body/measure.cpp
@@ -82,10 +83,13 @@ target_include_directories(sartor_modeling PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/sartor>)
 target_compile_options(sartor_modeling PRIVATE ${SARTOR_WARNINGS})
+# OpenMesh and nlohmann_json are public: installed headers expose them
+# (modeling/body/template_mesh.h holds an OMesh, modeling/io headers use json).
 target_link_libraries(sartor_modeling
-  PUBLIC Eigen3::Eigen
-  PRIVATE Ceres::ceres OpenMeshCore draco::draco fmt::fmt nlohmann_json::nlohmann_json Threads::Threads)
-set_target_properties(sartor_modeling PROPERTIES OUTPUT_NAME sartor_modeling POSITION_INDEPENDENT_CODE ON)
+  PUBLIC Eigen3::Eigen OpenMeshCore nlohmann_json::nlohmann_json
+  PRIVATE Ceres::ceres draco::draco fmt::fmt Threads::Threads)
+set_target_properties(sartor_modeling PROPERTIES OUTPUT_NAME sartor_modeling POSITION_INDEPENDENT_CODE ON
+  EXPORT_NAME modeling)
 
 # ---- db ---------------------------------------------------------------------
 add_library(sartor_db
@@ -94,6 +98,7 @@ add_library(sartor_db
 add_library(sartor::db ALIAS sartor_db)
 target_compile_options(sartor_db PRIVATE ${SARTOR_WARNINGS})
 target_link_libraries(sartor_db PUBLIC sartor_modeling PRIVATE SQLite::SQLite3 fmt::fmt)
+set_target_properties(sartor_db PROPERTIES EXPORT_NAME db)
 
 # ---- surrogate --------------------------------------------------------------
 add_library(sartor_surrogate
@@ -102,6 +107,7 @@ add_library(sartor_surrogate
 add_library(sartor::surrogate ALIAS sartor_surrogate)
 target_compile_options(sartor_surrogate PRIVATE ${SARTOR_WARNINGS})
 target_link_libraries(sartor_surrogate PUBLIC sartor_modeling sartor_db PRIVATE fmt::fmt)
+set_target_properties(sartor_surrogate PROPERTIES EXPORT_NAME surrogate)
 
 # ---- the sartor program -----------------------------------------------------
 add_executable(sartor

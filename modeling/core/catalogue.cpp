@@ -27,6 +27,7 @@ int Catalogue::index(const std::string& name) const {
 }
 
 int Catalogue::find_alias(const std::string& alias) const {
+  if (alias.empty()) return -1;  // "" is every missing alias, not a name
   for (std::size_t i = 0; i < measurements.size(); ++i) {
     const auto& m = measurements[i];
     if (alias == m.ansur || alias == m.seamly2d || alias == m.freesewing) return int(i);
