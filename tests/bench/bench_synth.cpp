@@ -1,1 +1,95 @@
-int main() { return 0; }
+// Synthesis and simulated-scan benchmark: how closely bodies synthesised from
+// ANSUR II rows reproduce the survey (every catalogue counterpart), how many
+// meshes are free of self-intersections, and the time per body.
+//
+//   build/tests/bench_synth [--per-sex N] [--ansur DIR] [--points P]
+//
+// Without ../shared/data (or --ansur) it draws people from the committed summary.
+#include <fmt/core.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "modeling/body/check_mesh.h"
+#include "modeling/synth/simulate_scan.h"
+#include "modeling/synth/synthesize_body.h"
+
+using namespace sartor::modeling;
+
+namespace {
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, std::size_t(q * double(v.size())))];
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  int per_sex = 100;
+  std::size_t points = 400'000;
+  std::filesystem::path ansur = std::filesystem::path(SARTOR_SHARED_DATA) / "ansur2";
+  for (int i = 1; i + 1 < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--per-sex")) per_sex = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--ansur")) ansur = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--points")) points = std::size_t(std::atol(argv[i + 1]));
+  }
+  const bool have_ansur = std::filesystem::exists(ansur / "ansur2_female_train.csv");
+  std::map<std::string, std::vector<double>> errors;
+  std::vector<double> t_synth, t_scan;
+  int bodies = 0, all_within = 0, clean = 0;
+  for (Sex sex : {Sex::female, Sex::male}) {
+    std::vector<Person> people;
+    if (have_ansur) {
+      const auto rows = read_ansur(ansur, sex);
+      const int stride = std::max<int>(1, int(rows.size()) / per_sex);
+      for (int i = 0; i < per_sex && i * stride < int(rows.size()); ++i) people.push_back(rows[i * stride]);
+    } else {
+      people = sample_people(builtin_population(), sex, per_sex, 11);
+    }
+    for (std::size_t i = 0; i < people.size(); ++i) {
+      SynthesisOptions opts;
+      opts.arm_abduction_deg = 15 + 30.0 * double(i) / double(people.size());
+      auto t0 = std::chrono::steady_clock::now();
+      const auto res = synthesize_body(people[i], opts);
+      t_synth.push_back(seconds_since(t0));
+      bool all = true;
+      for (const auto& [name, e] : res.errors) {
+        errors[name].push_back(std::abs(e));
+        all &= std::abs(e) <= 2.0;
+      }
+      all_within += all;
+      const TriMesh mesh = build_mesh(res.model);
+      clean += check_mesh(mesh).self_intersections == 0;
+      if (i % 10 == 0) {  // scanning is the same work for every body: sample it
+        t0 = std::chrono::steady_clock::now();
+        const auto scan = simulate_scan(mesh, {.target_points = points}, 1000 + i);
+        t_scan.push_back(seconds_since(t0));
+      }
+      ++bodies;
+    }
+  }
+  fmt::print("# bench_synth: {} bodies ({} per sex) from {}\n\n", bodies, per_sex,
+             have_ansur ? "ANSUR II training rows" : "the committed population summary");
+  fmt::print("| measurement | median abs error (mm) | p95 (mm) | max (mm) | within 2 mm |\n|---|---|---|---|---|\n");
+  for (const auto& [name, v] : errors) {
+    const double within = double(std::count_if(v.begin(), v.end(), [](double e) { return e <= 2; })) / v.size();
+    fmt::print("| {} | {:.2f} | {:.2f} | {:.2f} | {:.1f}% |\n", name, quantile(v, 0.5), quantile(v, 0.95),
+               quantile(v, 1.0), 100 * within);
+  }
+  fmt::print("\nbodies with every target within 2 mm: {}/{} ({:.1f}%)\n", all_within, bodies,
+             100.0 * all_within / bodies);
+  fmt::print("meshes free of self-intersections: {}/{} ({:.1f}%)\n", clean, bodies, 100.0 * clean / bodies);
+  fmt::print("synthesis per body: median {:.0f} ms, p95 {:.0f} ms\n", 1e3 * quantile(t_synth, 0.5),
+             1e3 * quantile(t_synth, 0.95));
+  fmt::print("simulated scan ({} points) per body: median {:.0f} ms\n", points, 1e3 * quantile(t_scan, 0.5));
+  return 0;
+}
