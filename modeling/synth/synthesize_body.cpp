@@ -216,6 +216,42 @@ void flatten_medial(Section& s, int side, int S) {
   }
 }
 
+// Rings of a chain that tilt about the lateral axis (the upper torso, the neck
+// and head) must keep their front points and their back points each in rising
+// order, or the surface between them folds. Each adjustable ring's tilt is
+// moved just enough to sit `margin` above its lower and below its upper
+// neighbour, front and back; where no tilt does, its centre moves half-way
+// between its neighbours' (those rings carry no height target).
+void order_sagittal(const std::vector<Section*>& chain, const std::vector<bool>& adjustable,
+                    double margin) {
+  auto front = [](const Section& s) { return (s.centre + s.radii[0] * s.reference).z(); };
+  auto back = [](const Section& s) { return (s.centre - s.radii[s.radii.size() / 2] * s.reference).z(); };
+  auto set_tilt = [](Section& s, double phi) {
+    s.normal = Vec3(std::sin(phi), 0, std::cos(phi));
+    s.reference = Vec3(std::cos(phi), 0, -std::sin(phi));
+  };
+  for (int pass = 0; pass < 4; ++pass) {
+    for (std::size_t i = 1; i + 1 < chain.size(); ++i) {
+      if (!adjustable[i]) continue;
+      Section& s = *chain[i];
+      const Section &lo = *chain[i - 1], &hi = *chain[i + 1];
+      for (int attempt = 0; attempt < 2; ++attempt) {
+        const double c = s.centre.z(), f = s.radii[0], b = s.radii[s.radii.size() / 2];
+        // sin(phi) bounds from front = c - f sin(phi) and back = c + b sin(phi).
+        const double s_min = std::max((c - (front(hi) - margin)) / f, ((back(lo) + margin) - c) / b);
+        const double s_max = std::min((c - (front(lo) + margin)) / f, ((back(hi) - margin) - c) / b);
+        const double now = std::atan2(s.normal.x(), s.normal.z());
+        if (s_min <= s_max) {
+          const double sn = std::clamp(std::sin(now), std::max(s_min, -0.9), std::min(s_max, 0.9));
+          set_tilt(s, std::asin(sn));
+          break;
+        }
+        if (attempt == 0) s.centre.z() = 0.5 * (lo.centre.z() + hi.centre.z());
+      }
+    }
+  }
+}
+
 // Everything the outer loop adjusts: levels, section targets and lengths.
 struct Plan {
   bool female = true;
@@ -441,6 +477,9 @@ FeatureModel build_model(Plan& q) {
     const double pha = std::min(phi / 3, std::asin(std::min(room, 0.9)));
     acr.normal = Vec3(std::sin(pha), 0, std::cos(pha));
     acr.reference = Vec3(std::cos(pha), 0, -std::sin(pha));
+    // Only the acromion carries a height target (at its lateral points, which a
+    // tilt about the lateral axis keeps): across and shoulder slope may move.
+    order_sagittal({&sec("armpit"), &acr, &ac, &ss, &sec("neck_base")}, {false, true, true, true, false}, 6);
   }
 
   // Neck and head: rings parallel to the neck base, then level head rings.
@@ -478,6 +517,9 @@ FeatureModel build_model(Plan& q) {
     sec("crown_low") = make_section(Vec3(xh - 6 * hs, 0, z_brow + 0.5 * dome), Z, X, rb * 0.866);
     const Eigen::VectorXd rc = rb * 0.53;
     sec("crown_high") = make_section(Vec3(xh - 6 * hs, 0, q.H - kCapHeight * rc.mean()), Z, X, rc);
+    order_sagittal({&sec("neck_base"), &sec("neck_mid"), &sec("neck_top"), &sec("chin"), &sec("nose"),
+                    &sec("brow")},
+                   {false, false, false, true, true, false}, 4);
   }
 
   // Legs and feet.
