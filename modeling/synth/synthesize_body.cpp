@@ -388,22 +388,6 @@ FeatureModel build_model(Plan& q) {
     sec(name).tension = plan.x[4];
   };
 
-  // Crotch ring: two thigh lobes touching at the centre (a tape around them
-  // bridges the cleft), pinched at the centre front and back.
-  {
-    Eigen::VectorXd r(Kt);
-    for (int k = 0; k < Kt; ++k) {
-      const double th = 2 * kPi * k / Kt;
-      const double s = std::abs(std::sin(th)), c = std::cos(th);
-      const double t = 2 * s / q.lobe_y / (c * c / (q.lobe_x * q.lobe_x) + s * s / (q.lobe_y * q.lobe_y));
-      r[k] = std::max(t, q.crotch_pinch);
-    }
-    r[0] = q.crotch_pinch, r[Kt / 2] = q.crotch_pinch;
-    sec("crotch") = make_section(Vec3(0, 0, q.z_crotch), Z, X, r);
-    // A tight spline: between the pinch and the lobes a loose one overshoots
-    // and loops about the centre.
-    sec("crotch").tension = 0.5;
-  }
   // The trunk sections no survey depth fixes follow one depth factor, the lever
   // of the vertical trunk girth.
   // The shoulder rings take it fully (the tape's path over the shoulder), the
@@ -412,6 +396,26 @@ FeatureModel build_model(Plan& q) {
     t->depth_scale = std::sqrt(q.trunk_depth_factor);
   q.acro.depth_scale = q.trunk_depth_factor;
   torso_section("hip", q.hip, q.z_hip, true);
+  // Crotch ring: two thigh lobes touching at the centre (a tape around them
+  // bridges the cleft), pinched at the centre front and back.
+  {
+    const Section& hip = sec("hip");
+    Eigen::VectorXd r(Kt);
+    for (int k = 0; k < Kt; ++k) {
+      const double th = 2 * kPi * k / Kt;
+      const double s = std::abs(std::sin(th)), c = std::cos(th);
+      const double t = 2 * s / q.lobe_y / (c * c / (q.lobe_x * q.lobe_x) + s * s / (q.lobe_y * q.lobe_y));
+      r[k] = std::max(t, std::min(q.crotch_pinch, 0.9 * hip.radii[k]));
+    }
+    // The buttocks stay the most posterior point and the front stays behind the
+    // hip's, whatever the crotch-length control asks of the pinch.
+    r[0] = std::min(q.crotch_pinch, hip.radii[0] - 5);
+    r[Kt / 2] = std::min(q.crotch_pinch, hip.radii[Kt / 2] - 8);
+    sec("crotch") = make_section(Vec3(0, 0, q.z_crotch), Z, X, r);
+    // A tight spline: between the pinch and the lobes a loose one overshoots
+    // and loops about the centre.
+    sec("crotch").tension = 0.5;
+  }
   torso_section("omphalion", q.omph, q.z_omph, true);
   torso_section("waist", q.waist, q.z_waist, true);
   torso_section("underbust", q.underbust, q.z_underbust, true);
