@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <tuple>
 
 #include "modeling/core/errors.h"
 #include "modeling/core/section_geometry.h"
@@ -217,37 +218,48 @@ void flatten_medial(Section& s, int side, int S) {
 }
 
 // Rings of a chain that tilt about the lateral axis (the upper torso, the neck
-// and head) must keep their front points and their back points each in rising
-// order, or the surface between them folds. Each adjustable ring's tilt is
-// moved just enough to sit `margin` above its lower and below its upper
-// neighbour, front and back; where no tilt does, its centre moves half-way
-// between its neighbours' (those rings carry no height target).
+// and head) must rise at every angle, or the surface between them folds: for
+// consecutive rings, the point at each key angle of the upper one must lie
+// `margin` above the lower one's. Each adjustable ring (one without a height
+// target) gets the height that best centres it between its neighbours at every
+// angle; where no height does, its tilt moves to its neighbours' mean first.
 void order_sagittal(const std::vector<Section*>& chain, const std::vector<bool>& adjustable,
                     double margin) {
-  auto front = [](const Section& s) { return (s.centre + s.radii[0] * s.reference).z(); };
-  auto back = [](const Section& s) { return (s.centre - s.radii[s.radii.size() / 2] * s.reference).z(); };
+  // Height offset of a ring's key point k above its centre.
+  auto rise = [](const Section& s, int k) {
+    const int K = int(s.radii.size());
+    const double th = 2 * kPi * k / K;
+    return s.radii[k] * (std::cos(th) * s.reference.z() + std::sin(th) * s.side().z());
+  };
+  auto tilt_of = [](const Section& s) { return std::atan2(s.normal.x(), s.normal.z()); };
   auto set_tilt = [](Section& s, double phi) {
     s.normal = Vec3(std::sin(phi), 0, std::cos(phi));
     s.reference = Vec3(std::cos(phi), 0, -std::sin(phi));
   };
-  for (int pass = 0; pass < 4; ++pass) {
+  // Feasible centre heights of s between lo and hi, angle by angle (all rings of
+  // a chain have the same key-point count here or are compared at matching
+  // angles of the lower ring's count).
+  auto bounds = [&](const Section& s, const Section& lo, const Section& hi) {
+    const int K = int(s.radii.size());
+    double zmin = -1e18, zmax = 1e18;
+    for (int k = 0; k < K; ++k) {
+      const int kl = k * int(lo.radii.size()) / K, kh = k * int(hi.radii.size()) / K;
+      zmin = std::max(zmin, lo.centre.z() + rise(lo, kl) + margin - rise(s, k));
+      zmax = std::min(zmax, hi.centre.z() + rise(hi, kh) - margin - rise(s, k));
+    }
+    return std::pair{zmin, zmax};
+  };
+  for (int pass = 0; pass < 3; ++pass) {
     for (std::size_t i = 1; i + 1 < chain.size(); ++i) {
       if (!adjustable[i]) continue;
       Section& s = *chain[i];
       const Section &lo = *chain[i - 1], &hi = *chain[i + 1];
-      for (int attempt = 0; attempt < 2; ++attempt) {
-        const double c = s.centre.z(), f = s.radii[0], b = s.radii[s.radii.size() / 2];
-        // sin(phi) bounds from front = c - f sin(phi) and back = c + b sin(phi).
-        const double s_min = std::max((c - (front(hi) - margin)) / f, ((back(lo) + margin) - c) / b);
-        const double s_max = std::min((c - (front(lo) + margin)) / f, ((back(hi) - margin) - c) / b);
-        const double now = std::atan2(s.normal.x(), s.normal.z());
-        if (s_min <= s_max) {
-          const double sn = std::clamp(std::sin(now), std::max(s_min, -0.9), std::min(s_max, 0.9));
-          set_tilt(s, std::asin(sn));
-          break;
-        }
-        if (attempt == 0) s.centre.z() = 0.5 * (lo.centre.z() + hi.centre.z());
+      auto [zmin, zmax] = bounds(s, lo, hi);
+      if (zmin > zmax) {
+        set_tilt(s, 0.5 * (tilt_of(lo) + tilt_of(hi)));
+        std::tie(zmin, zmax) = bounds(s, lo, hi);
       }
+      s.centre.z() = zmin <= zmax ? std::clamp(s.centre.z(), zmin, zmax) : 0.5 * (zmin + zmax);
     }
   }
 }
@@ -483,7 +495,7 @@ FeatureModel build_model(Plan& q) {
     acr.reference = Vec3(std::cos(pha), 0, -std::sin(pha));
     // Only the acromion carries a height target (at its lateral points, which a
     // tilt about the lateral axis keeps): across and shoulder slope may move.
-    order_sagittal({&sec("armpit"), &acr, &ac, &ss, &sec("neck_base")}, {false, true, true, true, false}, 6);
+    order_sagittal({&sec("armpit"), &acr, &ac, &ss, &sec("neck_base")}, {false, true, false, true, false}, 5);
   }
 
   // Neck and head: rings parallel to the neck base, then level head rings.
@@ -633,29 +645,41 @@ FeatureModel build_model(Plan& q) {
 double arm_penetration(const BodyRings& R, const Topology& topo) {
   const double z_top = R.points[0][R.points[0].size() - 2].col(2).mean();
   const double z_bottom = R.points[0][0].col(2).mean();
+  // Torso slices every 3 mm, made when first needed.
+  std::map<int, Points2> slices;
+  auto slice_at = [&](double z) -> const Points2& {
+    const int key = int(std::floor(z / 3.0));
+    auto it = slices.find(key);
+    if (it == slices.end()) it = slices.emplace(key, torso_slice(R, 3.0 * key + 1.5)).first;
+    return it->second;
+  };
   double worst = 0;
   for (const char* name : {"arm_left", "arm_right"}) {
     const int p = topo.part(name);
-    for (std::size_t r = 1; r < R.points[p].size(); ++r) {
-      const Points& ring = R.points[p][r];
-      const double z = ring.col(2).mean();
-      if (z > z_top || z < z_bottom) continue;
-      const Points2 slice = torso_slice(R, z);
-      const int n = int(slice.rows());
+    // Every arm ring, and the band from the armhole to the first arm ring
+    // (which leaves the torso there and must not dip back into it).
+    std::vector<Points> probes;
+    for (double f : {0.25, 0.5, 0.75}) probes.push_back((1 - f) * R.points[p][0] + f * R.points[p][1]);
+    for (std::size_t r = 1; r < R.points[p].size(); ++r) probes.push_back(R.points[p][r]);
+    for (const Points& ring : probes) {
       for (int k = 0; k < ring.rows(); ++k) {
+        const double z = ring(k, 2);
+        if (z > z_top || z < z_bottom) continue;
+        const Points2& slice = slice_at(z);
+        const int n = int(slice.rows());
         const Vec2 q(ring(k, 0), ring(k, 1));
         bool inside = false;
         double dmin = 1e18;
-        for (int i = 0, j = n - 1; i < n; j = i++) {
-          const Vec2 a = slice.row(i).transpose(), b = slice.row(j).transpose();
-          if ((a.y() > q.y()) != (b.y() > q.y()) &&
-              q.x() < (b.x() - a.x()) * (q.y() - a.y()) / (b.y() - a.y()) + a.x())
+        for (int a = 0, b = n - 1; a < n; b = a++) {
+          const Vec2 pa = slice.row(a).transpose(), pb = slice.row(b).transpose();
+          if ((pa.y() > q.y()) != (pb.y() > q.y()) &&
+              q.x() < (pb.x() - pa.x()) * (q.y() - pa.y()) / (pb.y() - pa.y()) + pa.x())
             inside = !inside;
-          const Vec2 ab = b - a;
-          const double t = std::clamp((q - a).dot(ab) / std::max(ab.squaredNorm(), 1e-12), 0.0, 1.0);
-          dmin = std::min(dmin, (a + t * ab - q).norm());
+          const Vec2 ab = pb - pa;
+          const double t = std::clamp((q - pa).dot(ab) / std::max(ab.squaredNorm(), 1e-12), 0.0, 1.0);
+          dmin = std::min(dmin, (pa + t * ab - q).norm());
         }
-        if (inside) worst = std::max(worst, dmin);
+        if (inside && dmin > 1.0) worst = std::max(worst, dmin);
       }
     }
   }
