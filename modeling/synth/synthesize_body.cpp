@@ -751,6 +751,7 @@ SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& op
 
   const Topology& topo = builtin_topology();
   (void)topo;
+  double last_pen = 1e18;
   for (int it = 1; it <= opts.max_iterations; ++it) {
     res.model = build_model(q);
     // Soles on the floor: shift the evaluated rings (and the model) down.
@@ -768,8 +769,15 @@ SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& op
     res.measured = measure_rings(rings);
     res.iterations = it;
     // Arms must hang clear of the torso: move the shoulder joints out.
-    const double pen = arm_penetration(rings, builtin_topology());
-    if (pen > 0) q.joint_y_extra += pen + 4;
+    // (At most 60 mm out; a penetration the move does not cure is left to the
+    // mesh check rather than chased.)
+    double pen = arm_penetration(rings, builtin_topology());
+    if (pen > 0 && q.joint_y_extra < 60 && pen < last_pen) {
+      last_pen = pen;
+      q.joint_y_extra = std::min(60.0, q.joint_y_extra + pen + 4);
+    } else {
+      pen = 0;
+    }
     double worst = 0;
     for (const auto& [name, target] : res.targets) {
       const double e = res.measured.values.values[cat.index(name)] - target;
