@@ -417,12 +417,12 @@ FeatureModel build_model(Plan& q) {
       const double th = 2 * kPi * k / Kt;
       const double s = std::abs(std::sin(th)), c = std::cos(th);
       const double t = 2 * s / q.lobe_y / (c * c / (q.lobe_x * q.lobe_x) + s * s / (q.lobe_y * q.lobe_y));
-      r[k] = std::max(t, std::min(q.crotch_pinch, 0.9 * hip.radii[k]));
+      r[k] = std::max(t, std::min(q.crotch_pinch, 0.97 * hip.radii[k]));
     }
     // The buttocks stay the most posterior point and the front stays behind the
     // hip's, whatever the crotch-length control asks of the pinch.
-    r[0] = std::min(q.crotch_pinch, hip.radii[0] - 5);
-    r[Kt / 2] = std::min(q.crotch_pinch, hip.radii[Kt / 2] - 8);
+    r[0] = std::min(q.crotch_pinch, hip.radii[0] - 2);
+    r[Kt / 2] = std::min(q.crotch_pinch, hip.radii[Kt / 2] - 3);
     sec("crotch") = make_section(Vec3(0, 0, q.z_crotch), Z, X, r);
     // A tight spline: between the pinch and the lobes a loose one overshoots
     // and loops about the centre.
