@@ -29,7 +29,9 @@ sartor_test(core_test
   modeling/core/feature_model_test.cpp)
 sartor_test(io_test
   modeling/io/mesh_io_test.cpp
-  modeling/io/read_scan_test.cpp)
+  modeling/io/read_scan_test.cpp
+  modeling/io/model_io_test.cpp
+  modeling/io/measurements_io_test.cpp)
 sartor_test(body_test
   modeling/body/build_mesh_test.cpp
   modeling/body/measure_test.cpp
@@ -38,11 +40,15 @@ sartor_test(synth_test
   modeling/synth/population_test.cpp
   modeling/synth/synthesize_body_test.cpp
   modeling/synth/simulate_scan_test.cpp)
+sartor_test(scan_test
+  modeling/scan/normalize_frame_test.cpp
+  modeling/scan/filter_noise_test.cpp
+  modeling/scan/orient_test.cpp)
 sartor_test(db_test db/database_test.cpp)
 sartor_test(cli_test cli/cli_test.cpp)
 
 if(SARTOR_BUILD_BENCHMARKS)
-  foreach(b bench_synth)
+  foreach(b bench_synth bench_scan_prep)
     add_executable(${b} bench/${b}.cpp)
     target_compile_options(${b} PRIVATE ${SARTOR_WARNINGS})
     target_link_libraries(${b} PRIVATE sartor_modeling sartor_db sartor_surrogate fmt::fmt
@@ -50,3 +56,21 @@ if(SARTOR_BUILD_BENCHMARKS)
     target_compile_definitions(${b} PRIVATE SARTOR_SHARED_DATA="${SARTOR_SHARED_DATA}")
   endforeach()
 endif()
+
+# Install this build into a temporary prefix and build and run a consumer project
+# against it (find_package(sartor), sartor::modeling). About 15-30 s; label
+# "install", so `ctest -LE install` leaves it out.
+set(sartor_consumer_args -G "${CMAKE_GENERATOR}" -DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER})
+if(CMAKE_MAKE_PROGRAM)
+  list(APPEND sartor_consumer_args -DCMAKE_MAKE_PROGRAM=${CMAKE_MAKE_PROGRAM})
+endif()
+if(SARTOR_SANITIZE)
+  list(APPEND sartor_consumer_args "-DCMAKE_CXX_FLAGS=-fsanitize=address,undefined"
+       "-DCMAKE_EXE_LINKER_FLAGS=-fsanitize=address,undefined")
+endif()
+add_test(NAME install_consumer
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_test.sh
+          ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/install/consumer
+          ${sartor_consumer_args})
+set_tests_properties(install_consumer PROPERTIES LABELS install TIMEOUT 180
+  ENVIRONMENT "CMAKE=${CMAKE_COMMAND}")

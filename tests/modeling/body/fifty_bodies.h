@@ -1,0 +1,58 @@
+#pragma once
+/// \file The 50 synthetic bodies the body tests check: 25 women and 25 men drawn
+/// from the committed ANSUR II summary, each sex with arm abduction spread evenly
+/// from 15 to 45 degrees. Tests take a shard of them (so ctest -j runs shards in
+/// parallel) and synthesise only those.
+
+#include <fmt/format.h>
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "modeling/synth/population.h"
+#include "modeling/synth/synthesize_body.h"
+
+namespace sartor::test {
+
+struct BodyCase {
+  modeling::Person person;
+  double arm_abduction_deg = 30;
+  std::string label;  ///< "female 3 (synth-female-000003, 18.8 deg)"
+};
+
+inline constexpr int kBodiesPerSex = 25;
+inline constexpr int kBodyCount = 2 * kBodiesPerSex;
+
+/// All 50 cases, women first; deterministic (fixed seeds).
+inline const std::vector<BodyCase>& fifty_body_cases() {
+  static const std::vector<BodyCase> cases = [] {
+    std::vector<BodyCase> out;
+    const auto& pop = modeling::builtin_population();
+    for (auto sex : {modeling::Sex::female, modeling::Sex::male}) {
+      const auto people = modeling::sample_people(pop, sex, kBodiesPerSex,
+                                                  sex == modeling::Sex::female ? 20241 : 20242);
+      for (int i = 0; i < kBodiesPerSex; ++i) {
+        BodyCase c;
+        c.person = people.at(i);
+        c.arm_abduction_deg = 15.0 + 30.0 * i / (kBodiesPerSex - 1);
+        c.label = fmt::format("{} {} ({}, {:.1f} deg)", modeling::to_string(sex), i, c.person.id,
+                              c.arm_abduction_deg);
+        out.push_back(std::move(c));
+      }
+    }
+    return out;
+  }();
+  return cases;
+}
+
+/// Indices [first, last) of shard `shard` of `shards`.
+inline std::pair<int, int> shard_range(int shard, int shards) {
+  return {kBodyCount * shard / shards, kBodyCount * (shard + 1) / shards};
+}
+
+inline modeling::SynthesisResult synthesize_case(const BodyCase& c) {
+  return modeling::synthesize_body(c.person, {.arm_abduction_deg = c.arm_abduction_deg});
+}
+
+}  // namespace sartor::test
