@@ -220,26 +220,26 @@ void flatten_medial(Section& s, int side, int S) {
 // Rings of a chain that tilt about the lateral axis (the upper torso, the neck
 // and head) must rise at every angle, or the surface between them folds: for
 // consecutive rings, the point at each key angle of the upper one must lie
-// `margin` above the lower one's. Each adjustable ring (one without a height
-// target) gets the height that best centres it between its neighbours at every
-// angle; where no height does, its tilt moves to its neighbours' mean first.
-void order_sagittal(const std::vector<Section*>& chain, const std::vector<bool>& adjustable,
+// `margin` above the lower one's. Each ring of the chain is kFixed, kTilt (its
+// tilt may change: a tilt about the lateral axis keeps the lateral points, where
+// a ring's height target is taken) or kFree (tilt and height, no target): the
+// tilt with the most room is chosen on a grid, and a free ring's height is
+// centred in its room.
+enum RingFreedom { kFixed, kTilt, kFree };
+
+void order_sagittal(const std::vector<Section*>& chain, const std::vector<RingFreedom>& freedom,
                     double margin) {
-  // Height offset of a ring's key point k above its centre.
   auto rise = [](const Section& s, int k) {
     const int K = int(s.radii.size());
     const double th = 2 * kPi * k / K;
     return s.radii[k] * (std::cos(th) * s.reference.z() + std::sin(th) * s.side().z());
   };
-  auto tilt_of = [](const Section& s) { return std::atan2(s.normal.x(), s.normal.z()); };
   auto set_tilt = [](Section& s, double phi) {
     s.normal = Vec3(std::sin(phi), 0, std::cos(phi));
     s.reference = Vec3(std::cos(phi), 0, -std::sin(phi));
   };
-  // Feasible centre heights of s between lo and hi, angle by angle (all rings of
-  // a chain have the same key-point count here or are compared at matching
-  // angles of the lower ring's count).
-  auto bounds = [&](const Section& s, const Section& lo, const Section& hi) {
+  // Room for s's centre height between lo and hi, compared at matching angles.
+  auto room = [&](const Section& s, const Section& lo, const Section& hi) {
     const int K = int(s.radii.size());
     double zmin = -1e18, zmax = 1e18;
     for (int k = 0; k < K; ++k) {
@@ -251,15 +251,26 @@ void order_sagittal(const std::vector<Section*>& chain, const std::vector<bool>&
   };
   for (int pass = 0; pass < 3; ++pass) {
     for (std::size_t i = 1; i + 1 < chain.size(); ++i) {
-      if (!adjustable[i]) continue;
+      if (freedom[i] == kFixed) continue;
       Section& s = *chain[i];
       const Section &lo = *chain[i - 1], &hi = *chain[i + 1];
-      auto [zmin, zmax] = bounds(s, lo, hi);
-      if (zmin > zmax) {
-        set_tilt(s, 0.5 * (tilt_of(lo) + tilt_of(hi)));
-        std::tie(zmin, zmax) = bounds(s, lo, hi);
+      const double phi0 = std::atan2(s.normal.x(), s.normal.z());
+      // The tilt whose slack is largest; ties keep the tilt closest to the
+      // current one.
+      double best_phi = phi0, best_slack = -1e18;
+      for (double phi = -0.5; phi <= 0.9; phi += 0.02) {
+        set_tilt(s, phi);
+        const auto [zmin, zmax] = room(s, lo, hi);
+        const double c = s.centre.z();
+        const double slack = freedom[i] == kFree ? 0.5 * (zmax - zmin) : std::min(c - zmin, zmax - c);
+        const double score = std::min(slack, 10.0) - 0.01 * std::abs(phi - phi0);
+        if (score > best_slack) best_slack = score, best_phi = phi;
       }
-      s.centre.z() = zmin <= zmax ? std::clamp(s.centre.z(), zmin, zmax) : 0.5 * (zmin + zmax);
+      set_tilt(s, best_phi);
+      if (freedom[i] == kFree) {
+        const auto [zmin, zmax] = room(s, lo, hi);
+        s.centre.z() = zmin <= zmax ? std::clamp(s.centre.z(), zmin, zmax) : 0.5 * (zmin + zmax);
+      }
     }
   }
 }
@@ -495,7 +506,7 @@ FeatureModel build_model(Plan& q) {
     acr.reference = Vec3(std::cos(pha), 0, -std::sin(pha));
     // Only the acromion carries a height target (at its lateral points, which a
     // tilt about the lateral axis keeps): across and shoulder slope may move.
-    order_sagittal({&sec("armpit"), &acr, &ac, &ss, &sec("neck_base")}, {false, true, false, true, false}, 5);
+    order_sagittal({&sec("armpit"), &acr, &ac, &ss, &sec("neck_base")}, {kFixed, kFree, kTilt, kFree, kFixed}, 5);
   }
 
   // Neck and head: rings parallel to the neck base, then level head rings.
@@ -533,9 +544,9 @@ FeatureModel build_model(Plan& q) {
     sec("crown_low") = make_section(Vec3(xh - 6 * hs, 0, z_brow + 0.5 * dome), Z, X, rb * 0.866);
     const Eigen::VectorXd rc = rb * 0.53;
     sec("crown_high") = make_section(Vec3(xh - 6 * hs, 0, q.H - kCapHeight * rc.mean()), Z, X, rc);
-    order_sagittal({&sec("neck_base"), &sec("neck_mid"), &sec("neck_top"), &sec("chin"), &sec("nose"),
-                    &sec("brow")},
-                   {false, false, false, true, true, false}, 4);
+    order_sagittal({&sec("shoulder_slope"), &sec("neck_base"), &sec("neck_mid"), &sec("neck_top"),
+                    &sec("chin"), &sec("nose"), &sec("brow")},
+                   {kFixed, kFixed, kFree, kFree, kFree, kFree, kFixed}, 4);
   }
 
   // Legs and feet.
@@ -642,7 +653,7 @@ FeatureModel build_model(Plan& q) {
 
 // How far (mm) the arms reach into the torso: the deepest arm ring sample inside
 // the horizontal torso slice at its height, 0 when the arms are clear.
-double arm_penetration(const BodyRings& R, const Topology& topo) {
+double arm_penetration(const BodyRings& R, const Topology& topo, double z_axilla) {
   const double z_top = R.points[0][R.points[0].size() - 2].col(2).mean();
   const double z_bottom = R.points[0][0].col(2).mean();
   // Torso slices every 3 mm, made when first needed.
@@ -658,9 +669,14 @@ double arm_penetration(const BodyRings& R, const Topology& topo) {
     const int p = topo.part(name);
     // Every arm ring, and the band from the armhole to the first arm ring
     // (which leaves the torso there and must not dip back into it).
+    // Between rings too: a band's faces pass inside a convex torso (the bust)
+    // while both of its rings stay out.
     std::vector<Points> probes;
-    for (double f : {0.25, 0.5, 0.75}) probes.push_back((1 - f) * R.points[p][0] + f * R.points[p][1]);
-    for (std::size_t r = 1; r < R.points[p].size(); ++r) probes.push_back(R.points[p][r]);
+    for (double f : {0.5, 0.75}) probes.push_back((1 - f) * R.points[p][0] + f * R.points[p][1]);
+    for (std::size_t r = 1; r < R.points[p].size(); ++r) {
+      probes.push_back(R.points[p][r]);
+      if (r + 1 < R.points[p].size()) probes.push_back(0.5 * (R.points[p][r] + R.points[p][r + 1]));
+    }
     for (const Points& ring : probes) {
       for (int k = 0; k < ring.rows(); ++k) {
         const double z = ring(k, 2);
@@ -679,7 +695,9 @@ double arm_penetration(const BodyRings& R, const Topology& topo) {
           const double t = std::clamp((q - pa).dot(ab) / std::max(ab.squaredNorm(), 1e-12), 0.0, 1.0);
           dmin = std::min(dmin, (pa + t * ab - q).norm());
         }
-        if (inside && dmin > 1.0) worst = std::max(worst, dmin);
+        // Below the armpit the arm hangs beside the torso: keep 3 mm of air.
+        if (inside) worst = std::max(worst, dmin + (z < z_axilla ? 3.0 : 0.0));
+        else if (!inside && z < z_axilla && dmin < 3.0) worst = std::max(worst, 3.0 - dmin);
       }
     }
   }
@@ -771,7 +789,7 @@ SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& op
     // Arms must hang clear of the torso: move the shoulder joints out.
     // (At most 60 mm out; a penetration the move does not cure is left to the
     // mesh check rather than chased.)
-    double pen = arm_penetration(rings, builtin_topology());
+    double pen = arm_penetration(rings, builtin_topology(), q.z_axilla - zmin);
     if (pen > 0 && q.joint_y_extra < 60 && pen < last_pen) {
       last_pen = pen;
       q.joint_y_extra = std::min(60.0, q.joint_y_extra + pen + 4);
