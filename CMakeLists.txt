@@ -77,6 +77,9 @@ add_library(sartor_modeling
   modeling/synth/population.cpp
   modeling/synth/synthesize_body.cpp
   modeling/synth/simulate_scan.cpp
+  modeling/scan/normalize_frame.cpp
+  modeling/scan/filter_noise.cpp
+  modeling/scan/orient.cpp
 )
 add_library(sartor::modeling ALIAS sartor_modeling)
 target_include_directories(sartor_modeling PUBLIC
