@@ -1,5 +1,7 @@
 // The sartor program. This is the only place that catches errors and maps them to
 // exit codes: 0 success, 1 failure, 2 usage error.
+#include <glog/logging.h>
+
 #include <cstdio>
 #include <exception>
 #include <iostream>
@@ -8,6 +10,10 @@
 #include "modeling/core/errors.h"
 
 int main(int argc, char** argv) {
+  // Ceres logs through glog; its step-by-step warnings are not the user's
+  // business (a failed solve reaches them as an error of ours).
+  FLAGS_minloglevel = google::GLOG_FATAL;
+  google::InitGoogleLogging(argv[0]);
   CLI::App app{"sartor: body scans to a statistical body-shape database, and tape "
                "measurements to a body and a garment prototype"};
   app.set_version_flag("--version", std::string("sartor ") + SARTOR_VERSION);
