@@ -63,11 +63,10 @@ Eigen::VectorXd torso_radii(int K, double af, double ab, double b, double n,
   return r;
 }
 
-// Equal angles of a torso ring.
+// Equal angles of a ring of S samples (per thread: this is on the hot path of
+// every section fit, and synth runs bodies in parallel).
 const std::vector<double>& ring_angles(int S) {
-  static std::map<int, std::vector<double>> cache;
-  static std::mutex mu;
-  std::lock_guard lock(mu);
+  thread_local std::map<int, std::vector<double>> cache;
   auto& a = cache[S];
   if (a.empty())
     for (int k = 0; k < S; ++k) a.push_back(2 * kPi * k / S);
@@ -767,8 +766,6 @@ SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& op
     if (c.target == "vertical_trunk_girth") c.lo = 0.8, c.hi = 1.8;
   }
 
-  const Topology& topo = builtin_topology();
-  (void)topo;
   double last_pen = 1e18;
   for (int it = 1; it <= opts.max_iterations; ++it) {
     res.model = build_model(q);
