@@ -5,10 +5,12 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <random>
 #include <sstream>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <utility>
 
 namespace sartor::test {
 
@@ -40,12 +42,6 @@ int run(const std::string& command, std::string* out, std::string* err) {
   auto err_path = dir / ("sartor-run-" + tag + ".err");
   std::string full = "(" + command + ") >" + out_path.string() + " 2>" + err_path.string();
   int status = std::system(full.c_str());
-  auto slurp = [](const std::filesystem::path& p) {
-    std::ifstream in(p);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-  };
   if (out) *out = slurp(out_path);
   if (err) *err = slurp(err_path);
   std::filesystem::remove(out_path);
@@ -73,6 +69,125 @@ modeling::Points cylinder_cloud(double r, double h, int n, double noise, unsigne
     p.row(i) << rr * std::cos(t), rr * std::sin(t), h * u(rng);
   }
   return p;
+}
+
+void write_file(const std::filesystem::path& path, std::string_view bytes) {
+  std::ofstream out(path, std::ios::binary);
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  ASSERT_TRUE(out.good()) << path;
+}
+
+std::string slurp(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+modeling::TriMesh make_mesh(const std::vector<modeling::Vec3>& v,
+                            const std::vector<std::array<int, 3>>& f) {
+  modeling::TriMesh m;
+  m.vertices.resize(static_cast<Eigen::Index>(v.size()), 3);
+  for (std::size_t i = 0; i < v.size(); ++i)
+    m.vertices.row(static_cast<Eigen::Index>(i)) = v[i].transpose();
+  m.faces.resize(static_cast<Eigen::Index>(f.size()), 3);
+  for (std::size_t i = 0; i < f.size(); ++i)
+    m.faces.row(static_cast<Eigen::Index>(i)) << f[i][0], f[i][1], f[i][2];
+  return m;
+}
+
+modeling::TriMesh icosphere(double radius, int levels, const modeling::Vec3& centre) {
+  using modeling::Vec3;
+  const double t = (1 + std::sqrt(5.0)) / 2;
+  std::vector<Vec3> v = {{-1, t, 0},  {1, t, 0},  {-1, -t, 0}, {1, -t, 0}, {0, -1, t},  {0, 1, t},
+                         {0, -1, -t}, {0, 1, -t}, {t, 0, -1},  {t, 0, 1},  {-t, 0, -1}, {-t, 0, 1}};
+  std::vector<std::array<int, 3>> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
+                                       {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
+                                       {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
+                                       {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
+  for (auto& p : v) p.normalize();
+  for (int l = 0; l < levels; ++l) {
+    // Each edge's midpoint once, shared by the two faces on it.
+    std::map<std::pair<int, int>, int> mid;
+    auto midpoint = [&](int a, int b) {
+      const auto key = std::minmax(a, b);
+      auto it = mid.find(key);
+      if (it != mid.end()) return it->second;
+      v.push_back((v[a] + v[b]).normalized());
+      return mid[key] = static_cast<int>(v.size()) - 1;
+    };
+    std::vector<std::array<int, 3>> g;
+    for (const auto& [a, b, c] : f) {
+      const int ab = midpoint(a, b), bc = midpoint(b, c), ca = midpoint(c, a);
+      g.push_back({a, ab, ca});
+      g.push_back({b, bc, ab});
+      g.push_back({c, ca, bc});
+      g.push_back({ab, bc, ca});
+    }
+    f = std::move(g);
+  }
+  for (auto& p : v) p = centre + radius * p;
+  return make_mesh(v, f);
+}
+
+modeling::TriMesh box(const modeling::Vec3& lo, const modeling::Vec3& hi) {
+  std::vector<modeling::Vec3> v;
+  for (int i = 0; i < 8; ++i)
+    v.emplace_back(i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(), i & 4 ? hi.z() : lo.z());
+  // Two triangles per side: z = lo, z = hi, y = lo, y = hi, x = lo, x = hi.
+  return make_mesh(v, {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
+                       {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}});
+}
+
+modeling::TriMesh cylinder(double r, double h, int n, int rings, bool caps) {
+  std::vector<modeling::Vec3> v;
+  std::vector<std::array<int, 3>> f;
+  for (int j = 0; j <= rings; ++j)
+    for (int i = 0; i < n; ++i)
+      v.emplace_back(r * std::cos(2 * M_PI * i / n), r * std::sin(2 * M_PI * i / n), h * j / rings);
+  auto at = [&](int i, int j) { return j * n + (i % n); };
+  for (int j = 0; j < rings; ++j)
+    for (int i = 0; i < n; ++i) {
+      f.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
+      f.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
+    }
+  if (caps) {
+    const int bottom = static_cast<int>(v.size()), top = bottom + 1;
+    v.emplace_back(0, 0, 0);
+    v.emplace_back(0, 0, h);
+    for (int i = 0; i < n; ++i) {
+      f.push_back({bottom, at(i + 1, 0), at(i, 0)});
+      f.push_back({top, at(i, rings), at(i + 1, rings)});
+    }
+  }
+  return make_mesh(v, f);
+}
+
+modeling::TriMesh torus(double big_r, double small_r, int n, int m) {
+  std::vector<modeling::Vec3> v;
+  std::vector<std::array<int, 3>> f;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < m; ++j) {
+      const double u = 2 * M_PI * i / n, w = 2 * M_PI * j / m;
+      v.emplace_back((big_r + small_r * std::cos(w)) * std::cos(u),
+                     (big_r + small_r * std::cos(w)) * std::sin(u), small_r * std::sin(w));
+    }
+  auto at = [&](int i, int j) { return (i % n) * m + (j % m); };
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < m; ++j) {
+      f.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
+      f.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
+    }
+  return make_mesh(v, f);
+}
+
+modeling::TriMesh merge(const modeling::TriMesh& a, const modeling::TriMesh& b) {
+  modeling::TriMesh m;
+  m.vertices.resize(a.vertices.rows() + b.vertices.rows(), 3);
+  m.vertices << a.vertices, b.vertices;
+  m.faces.resize(a.faces.rows() + b.faces.rows(), 3);
+  m.faces << a.faces, (b.faces.array() + static_cast<int>(a.vertices.rows())).matrix();
+  return m;
 }
 
 }  // namespace sartor::test

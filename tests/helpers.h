@@ -3,9 +3,14 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
+#include <exception>
 #include <filesystem>
+#include <initializer_list>
 #include <optional>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include "modeling/core/types.h"
 
@@ -31,6 +36,57 @@ modeling::Points ellipse_ring(double a, double b, int n, double z = 0);
 /// with Gaussian noise of sd `noise` (mm) along the normal.
 modeling::Points cylinder_cloud(double r, double h, int n, double noise = 0,
                                 unsigned seed = 1);
+
+/// Write `bytes` to `path` as they are (binary); fails the test when it cannot.
+void write_file(const std::filesystem::path& path, std::string_view bytes);
+
+/// The whole file as bytes ("" when it cannot be read).
+std::string slurp(const std::filesystem::path& path);
+
+/// Passes when fn throws exactly E (or a subclass) and its message holds every
+/// part; use as EXPECT_TRUE(throws_with<IoError>([&] { ... }, {"a.ply", "line 3"})).
+template <typename E, typename Fn>
+::testing::AssertionResult throws_with(Fn&& fn, std::initializer_list<std::string_view> parts) {
+  try {
+    fn();
+  } catch (const E& e) {
+    const std::string msg = e.what();
+    for (const std::string_view part : parts) {
+      if (msg.find(part) == std::string::npos)
+        return ::testing::AssertionFailure() << "message \"" << msg << "\" lacks \"" << part << "\"";
+    }
+    return ::testing::AssertionSuccess() << msg;
+  } catch (const std::exception& e) {
+    return ::testing::AssertionFailure() << "wrong exception type: " << e.what();
+  }
+  return ::testing::AssertionFailure() << "no exception";
+}
+
+// ---- analytic meshes (mm) ----------------------------------------------------
+
+/// A mesh from a vertex list and triangles (indices into `v`).
+modeling::TriMesh make_mesh(const std::vector<modeling::Vec3>& v,
+                            const std::vector<std::array<int, 3>>& f);
+
+/// The icosahedron subdivided `levels` times onto a sphere of `radius` about
+/// `centre`, outward faces: 20 * 4^levels faces.
+modeling::TriMesh icosphere(double radius, int levels,
+                            const modeling::Vec3& centre = modeling::Vec3::Zero());
+
+/// The axis-aligned box [lo, hi], 8 vertices and 12 outward triangles.
+modeling::TriMesh box(const modeling::Vec3& lo, const modeling::Vec3& hi);
+
+/// A z-axis cylinder of radius r from z = 0 to h, n segments round and `rings`
+/// rows of quads (two triangles each), outward faces; with caps (centre fans) it
+/// is closed.
+modeling::TriMesh cylinder(double r, double h, int n, int rings, bool caps);
+
+/// A torus about the z axis (tube centre radius big_r, tube radius small_r), n
+/// segments round the axis and m round the tube; closed, genus one.
+modeling::TriMesh torus(double big_r, double small_r, int n, int m);
+
+/// Both meshes as one (b's vertices after a's), connectivity left apart.
+modeling::TriMesh merge(const modeling::TriMesh& a, const modeling::TriMesh& b);
 
 }  // namespace sartor::test
 

@@ -4,14 +4,10 @@
 
 #include <algorithm>
 #include <cctype>
-#include <cerrno>
 #include <charconv>
 #include <cmath>
-#include <cstring>
-#include <fstream>
 #include <optional>
 #include <set>
-#include <sstream>
 #include <vector>
 
 #include "modeling/core/errors.h"
@@ -334,12 +330,7 @@ std::string read_text(const std::filesystem::path& path) {
   if (!std::filesystem::exists(path)) throw IoError(path.string() + ": no such file");
   if (std::filesystem::is_directory(path))
     throw IoError(path.string() + ": is a folder, not a measurement file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError(fmt::format("{}: cannot read: {}", path.string(), std::strerror(errno)));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw IoError(path.string() + ": read failed");
-  return ss.str();
+  return detail::read_file(path);
 }
 
 std::map<std::string, double> read_seamly_file(const std::filesystem::path& path,

@@ -16,9 +16,11 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <iterator>
 #include <limits>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <system_error>
 
@@ -246,6 +248,15 @@ void write_file_atomically(const std::filesystem::path& path, std::string_view b
     throw IoError(fmt::format("{}: cannot replace it with {}: {}", path.string(), tmp.string(),
                               ec.message()));
   }
+}
+
+std::string read_file(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(fmt::format("{}: cannot read: {}", path.string(), std::strerror(errno)));
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) throw IoError(path.string() + ": read failed");
+  return ss.str();
 }
 
 }  // namespace detail

@@ -6,6 +6,7 @@
 ///     TriMesh back = read_mesh("body.glb");
 
 #include <filesystem>
+#include <string>
 #include <string_view>
 
 #include "modeling/core/types.h"
@@ -50,6 +51,11 @@ namespace detail {
 /// temporary file is removed. Shared by the mesh and point-cloud writers.
 /// \throw IoError naming the path and the system's reason.
 void write_file_atomically(const std::filesystem::path& path, std::string_view bytes);
+
+/// \brief The whole file as bytes. Shared by the model and measurement readers.
+/// \throw IoError naming the path and the system's reason when it cannot be
+/// opened, or when reading fails part way.
+std::string read_file(const std::filesystem::path& path);
 }  // namespace detail
 
 }  // namespace sartor::modeling

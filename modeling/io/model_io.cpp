@@ -2,13 +2,9 @@
 
 #include <fmt/format.h>
 
-#include <cerrno>
 #include <cmath>
-#include <cstring>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
-#include <sstream>
 
 #include "modeling/core/errors.h"
 #include "modeling/io/mesh_io.h"
@@ -80,15 +76,6 @@ Section read_section(const Reader& rd, const json& js, const std::string& name, 
     s.radii[k] = rd.number(jr[static_cast<std::size_t>(k)], fmt::format("{}: radii[{}]", where, k));
   s.tension = rd.number(js["tension"], where + ": tension");
   return s;
-}
-
-std::string read_text(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError(fmt::format("{}: cannot read: {}", path.string(), std::strerror(errno)));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw IoError(path.string() + ": read failed");
-  return ss.str();
 }
 
 }  // namespace
@@ -199,7 +186,7 @@ void write_model(const std::filesystem::path& path, const FeatureModel& model,
 FeatureModel read_model(const std::filesystem::path& path, const Topology& topology) {
   if (!std::filesystem::exists(path)) throw IoError(path.string() + ": no such file");
   if (std::filesystem::is_directory(path)) throw IoError(path.string() + ": is a folder, not a model file");
-  return model_from_json(read_text(path), path.string(), topology);
+  return model_from_json(detail::read_file(path), path.string(), topology);
 }
 
 }  // namespace sartor::modeling

@@ -17,6 +17,35 @@
 #include "modeling/core/errors.h"
 
 namespace sartor::modeling {
+
+namespace detail {
+
+// Ericson, Real-Time Collision Detection, §5.1.5: closest point on a triangle
+// by Voronoi regions.
+Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return a;
+  const Vec3 bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + ab * (d1 / (d1 - d3));
+  const Vec3 cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + ac * (d2 / (d2 - d6));
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
+    return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+  const double denom = 1 / (va + vb + vc);
+  if (!std::isfinite(denom)) return a;  // degenerate triangle
+  return a + ab * (vb * denom) + ac * (vc * denom);
+}
+
+}  // namespace detail
+
 namespace {
 
 constexpr double kPi = std::numbers::pi;
@@ -204,8 +233,8 @@ class Bvh {
         for (std::uint32_t i = nd.first; i < nd.first + nd.count; ++i) {
           const auto fi = order_[i];
           const Vec3 q =
-              closest_on_triangle(p, v.row(f(fi, 0)).transpose(), v.row(f(fi, 1)).transpose(),
-                                  v.row(f(fi, 2)).transpose());
+              detail::closest_on_triangle(p, v.row(f(fi, 0)).transpose(),
+                                          v.row(f(fi, 1)).transpose(), v.row(f(fi, 2)).transpose());
           const double d2 = (q - p).squaredNorm();
           if (d2 < best) {
             best = d2;
@@ -394,30 +423,6 @@ class Bvh {
       s += e * e;
     }
     return s;
-  }
-
-  // Ericson, Real-Time Collision Detection, §5.1.5: closest point on a triangle
-  // by Voronoi regions.
-  static Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
-    const Vec3 ab = b - a, ac = c - a, ap = p - a;
-    const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-    if (d1 <= 0 && d2 <= 0) return a;
-    const Vec3 bp = p - b;
-    const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-    if (d3 >= 0 && d4 <= d3) return b;
-    const double vc = d1 * d4 - d3 * d2;
-    if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + ab * (d1 / (d1 - d3));
-    const Vec3 cp = p - c;
-    const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-    if (d6 >= 0 && d5 <= d6) return c;
-    const double vb = d5 * d2 - d1 * d6;
-    if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + ac * (d2 / (d2 - d6));
-    const double va = d3 * d6 - d5 * d4;
-    if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
-      return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
-    const double denom = 1 / (va + vb + vc);
-    if (!std::isfinite(denom)) return a;  // degenerate triangle
-    return a + ab * (vb * denom) + ac * (vc * denom);
   }
 
   std::vector<Node> nodes_;

@@ -69,4 +69,10 @@ struct ScanSimResult {
 ScanSimResult simulate_scan(const TriMesh& body, const ScanSimOptions& opts = {},
                             std::uint64_t seed = 1);
 
+namespace detail {
+/// \brief The point of triangle (a, b, c) closest to p (a for a degenerate
+/// triangle). Shared with the tests that measure points against a mesh.
+Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c);
+}  // namespace detail
+
 }  // namespace sartor::modeling

@@ -43,12 +43,7 @@ RunResult sartor(const std::string& args) {
   return r;
 }
 
-std::string slurp(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using test::slurp;
 
 json read_json(const fs::path& path) { return json::parse(slurp(path)); }
 

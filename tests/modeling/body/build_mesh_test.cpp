@@ -20,12 +20,7 @@ namespace {
 // template and for validity (closed, manifold, oriented, genus 0, outward).
 void check_shard(int shard, int shards) {
   const BodyTemplate& tmpl = BodyTemplate::builtin();
-  const auto& cases = test::fifty_body_cases();
-  const auto [first, last] = test::shard_range(shard, shards);
-  for (int i = first; i < last; ++i) {
-    const auto& c = cases[i];
-    SCOPED_TRACE(c.label);
-    const SynthesisResult body = test::synthesize_case(c);
+  test::for_each_shard_body(shard, shards, [&](const SynthesisResult& body) {
     ASSERT_NO_THROW(validate_model(builtin_topology(), body.model));
     const TriMesh mesh = build_mesh(body.model);
 
@@ -47,7 +42,7 @@ void check_shard(int shard, int shards) {
     // A plausible adult: 20 to 300 litres.
     EXPECT_GT(check.volume_mm3, 2e7) << check.brief_report();
     EXPECT_LT(check.volume_mm3, 3e8) << check.brief_report();
-  }
+  });
 }
 
 // Searches each body of one shard for self-intersections and lists every body

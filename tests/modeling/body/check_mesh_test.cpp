@@ -5,17 +5,15 @@
 #include <array>
 #include <chrono>
 #include <cmath>
-#include <fstream>
 #include <iostream>
-#include <map>
 #include <numbers>
 #include <random>
-#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "modeling/core/errors.h"
+#include "modeling/io/mesh_io.h"
 #include "tests/helpers.h"
 
 namespace sartor::modeling {
@@ -23,121 +21,12 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 
-TriMesh make_mesh(const std::vector<Vec3>& v, const std::vector<std::array<int, 3>>& f) {
-  TriMesh m;
-  m.vertices.resize(static_cast<Eigen::Index>(v.size()), 3);
-  for (std::size_t i = 0; i < v.size(); ++i)
-    m.vertices.row(static_cast<Eigen::Index>(i)) = v[i].transpose();
-  m.faces.resize(static_cast<Eigen::Index>(f.size()), 3);
-  for (std::size_t i = 0; i < f.size(); ++i)
-    m.faces.row(static_cast<Eigen::Index>(i)) << f[i][0], f[i][1], f[i][2];
-  return m;
-}
-
-// The icosahedron subdivided `levels` times onto a sphere, outward faces:
-// 20 * 4^levels faces.
-TriMesh icosphere(double radius, int levels, const Vec3& centre = Vec3::Zero()) {
-  const double t = (1 + std::sqrt(5.0)) / 2;
-  std::vector<Vec3> v = {{-1, t, 0},  {1, t, 0},  {-1, -t, 0}, {1, -t, 0}, {0, -1, t},  {0, 1, t},
-                         {0, -1, -t}, {0, 1, -t}, {t, 0, -1},  {t, 0, 1},  {-t, 0, -1}, {-t, 0, 1}};
-  std::vector<std::array<int, 3>> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
-                                       {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
-                                       {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
-                                       {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
-  for (auto& p : v) p.normalize();
-  for (int l = 0; l < levels; ++l) {
-    std::map<std::pair<int, int>, int> mid;
-    auto midpoint = [&](int a, int b) {
-      const auto key = std::minmax(a, b);
-      auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      v.push_back((v[a] + v[b]).normalized());
-      return mid[key] = static_cast<int>(v.size()) - 1;
-    };
-    std::vector<std::array<int, 3>> g;
-    for (const auto& [a, b, c] : f) {
-      const int ab = midpoint(a, b), bc = midpoint(b, c), ca = midpoint(c, a);
-      g.push_back({a, ab, ca});
-      g.push_back({b, bc, ab});
-      g.push_back({c, ca, bc});
-      g.push_back({ab, bc, ca});
-    }
-    f = std::move(g);
-  }
-  for (auto& p : v) p = centre + radius * p;
-  return make_mesh(v, f);
-}
-
-// The box [0, a] x [0, b] x [0, c], 12 outward triangles.
-TriMesh box(double a, double b, double c) {
-  std::vector<Vec3> v;
-  for (int i = 0; i < 8; ++i) v.emplace_back(i & 1 ? a : 0, i & 2 ? b : 0, i & 4 ? c : 0);
-  return make_mesh(v, {{0, 2, 1},
-                       {1, 2, 3},
-                       {4, 5, 6},
-                       {5, 7, 6},
-                       {0, 1, 4},
-                       {1, 5, 4},
-                       {2, 6, 3},
-                       {3, 6, 7},
-                       {0, 4, 2},
-                       {2, 4, 6},
-                       {1, 3, 5},
-                       {3, 7, 5}});
-}
-
-// A z-axis cylinder, n segments round and `rings` rows of quads; with caps
-// (centre fans) it is closed.
-TriMesh cylinder(double r, double h, int n, int rings, bool caps) {
-  std::vector<Vec3> v;
-  std::vector<std::array<int, 3>> f;
-  for (int j = 0; j <= rings; ++j)
-    for (int i = 0; i < n; ++i)
-      v.emplace_back(r * std::cos(2 * kPi * i / n), r * std::sin(2 * kPi * i / n), h * j / rings);
-  auto at = [&](int i, int j) { return j * n + (i % n); };
-  for (int j = 0; j < rings; ++j)
-    for (int i = 0; i < n; ++i) {
-      f.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
-      f.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
-    }
-  if (caps) {
-    const int bottom = static_cast<int>(v.size()), top = bottom + 1;
-    v.emplace_back(0, 0, 0);
-    v.emplace_back(0, 0, h);
-    for (int i = 0; i < n; ++i) {
-      f.push_back({bottom, at(i + 1, 0), at(i, 0)});
-      f.push_back({top, at(i, rings), at(i + 1, rings)});
-    }
-  }
-  return make_mesh(v, f);
-}
-
-TriMesh torus(double big_r, double small_r, int n, int m) {
-  std::vector<Vec3> v;
-  std::vector<std::array<int, 3>> f;
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < m; ++j) {
-      const double u = 2 * kPi * i / n, w = 2 * kPi * j / m;
-      v.emplace_back((big_r + small_r * std::cos(w)) * std::cos(u),
-                     (big_r + small_r * std::cos(w)) * std::sin(u), small_r * std::sin(w));
-    }
-  auto at = [&](int i, int j) { return (i % n) * m + (j % m); };
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < m; ++j) {
-      f.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
-      f.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
-    }
-  return make_mesh(v, f);
-}
-
-TriMesh merge(const TriMesh& a, const TriMesh& b) {
-  TriMesh m;
-  m.vertices.resize(a.vertices.rows() + b.vertices.rows(), 3);
-  m.vertices << a.vertices, b.vertices;
-  m.faces.resize(a.faces.rows() + b.faces.rows(), 3);
-  m.faces << a.faces, (b.faces.array() + static_cast<int>(a.vertices.rows())).matrix();
-  return m;
-}
+using test::box;
+using test::cylinder;
+using test::icosphere;
+using test::make_mesh;
+using test::merge;
+using test::torus;
 
 TriMesh drop_face(const TriMesh& m, Eigen::Index k) {
   TriMesh out = m;
@@ -177,7 +66,7 @@ TEST(CheckMesh, a_sphere_is_a_closed_manifold_of_genus_zero) {
 }
 
 TEST(CheckMesh, box_volume_and_area_are_exact) {
-  TriMesh b = box(100, 200, 300);
+  TriMesh b = box(Vec3::Zero(), Vec3(100, 200, 300));
   b.vertices.rowwise() += Eigen::RowVector3d(1e4, -2e4, 5e3);  // far from the origin
   const auto c = check_mesh(b);
   expect_valid_closed(c);
@@ -187,7 +76,7 @@ TEST(CheckMesh, box_volume_and_area_are_exact) {
 }
 
 TEST(CheckMesh, inward_faces_give_negative_volume) {
-  TriMesh b = box(100, 200, 300);
+  TriMesh b = box(Vec3::Zero(), Vec3(100, 200, 300));
   b.faces.col(1).swap(b.faces.col(2));
   const auto c = check_mesh(b);
   EXPECT_TRUE(c.is_consistently_oriented);
@@ -272,7 +161,7 @@ TEST(CheckMesh, three_faces_on_an_edge_are_not_edge_manifold) {
 }
 
 TEST(CheckMesh, unreferenced_vertices_do_not_count) {
-  TriMesh b = box(10, 10, 10);
+  TriMesh b = box(Vec3::Zero(), Vec3(10, 10, 10));
   b.vertices.conservativeResize(10, 3);
   b.vertices.bottomRows(2).setConstant(50);
   const auto c = check_mesh(b);
@@ -376,7 +265,7 @@ TEST(CheckMesh, brief_report_names_the_findings) {
 }
 
 TEST(CheckMesh, rejects_faces_that_refer_to_missing_vertices) {
-  TriMesh b = box(1, 1, 1);
+  TriMesh b = box(Vec3::Zero(), Vec3(1, 1, 1));
   b.faces(3, 2) = 8;
   EXPECT_THROW(check_mesh(b), InvalidInputError);
   b.faces(3, 2) = -1;
@@ -398,33 +287,9 @@ TEST(CheckMesh, handles_a_20k_face_mesh) {
 
 // ---- the MakeHuman body from the shared data -----------------------------------------
 
-// A minimal OBJ reader (v and f lines, polygons fanned) for this test only.
-TriMesh read_obj(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  std::vector<Vec3> v;
-  std::vector<std::array<int, 3>> f;
-  std::string line;
-  while (std::getline(in, line)) {
-    std::istringstream s(line);
-    std::string tag;
-    s >> tag;
-    if (tag == "v") {
-      Vec3 p;
-      s >> p.x() >> p.y() >> p.z();
-      v.push_back(p);
-    } else if (tag == "f") {
-      std::vector<int> idx;
-      std::string tok;
-      while (s >> tok) idx.push_back(std::stoi(tok.substr(0, tok.find('/'))) - 1);
-      for (std::size_t k = 1; k + 1 < idx.size(); ++k) f.push_back({idx[0], idx[k], idx[k + 1]});
-    }
-  }
-  return make_mesh(v, f);
-}
-
 TEST(CheckMesh, the_makehuman_body_is_a_closed_sphere_like_surface) {
   SARTOR_REQUIRE_SHARED_DATA(data);
-  const auto c = check_mesh(read_obj(data / "makehuman" / "mh_dev00_female.obj"));
+  const auto c = check_mesh(read_mesh(data / "makehuman" / "mh_dev00_female.obj"));
   std::cout << c.brief_report() << "\n";
   EXPECT_TRUE(c.is_closed);
   EXPECT_TRUE(c.is_manifold);

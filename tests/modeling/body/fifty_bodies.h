@@ -5,6 +5,7 @@
 /// parallel) and synthesise only those.
 
 #include <fmt/format.h>
+#include <gtest/gtest.h>
 
 #include <string>
 #include <utility>
@@ -53,6 +54,21 @@ inline std::pair<int, int> shard_range(int shard, int shards) {
 
 inline modeling::SynthesisResult synthesize_case(const BodyCase& c) {
   return modeling::synthesize_body(c.person, {.arm_abduction_deg = c.arm_abduction_deg});
+}
+
+/// Synthesises each body of shard `shard` of `shards` and calls fn(result)
+/// under a SCOPED_TRACE of its label. Stops at the first fatal failure, as an
+/// ASSERT in a loop written out in the test would.
+template <typename Fn>
+void for_each_shard_body(int shard, int shards, Fn&& fn) {
+  const auto& cases = fifty_body_cases();
+  const auto [first, last] = shard_range(shard, shards);
+  for (int i = first; i < last; ++i) {
+    const auto& c = cases[i];
+    SCOPED_TRACE(c.label);
+    fn(synthesize_case(c));
+    if (::testing::Test::HasFatalFailure()) return;
+  }
 }
 
 }  // namespace sartor::test

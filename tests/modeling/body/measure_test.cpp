@@ -147,12 +147,7 @@ TEST(Measure, limb_heights_and_stature_follow_their_sections_on_any_body) {
 // report agrees with a fresh measurement of the model it returned.
 void measure_shard(int shard, int shards) {
   const auto& cat = builtin_catalogue();
-  const auto& cases = test::fifty_body_cases();
-  const auto [first, last] = test::shard_range(shard, shards);
-  for (int i = first; i < last; ++i) {
-    const auto& c = cases[i];
-    SCOPED_TRACE(c.label);
-    const SynthesisResult body = test::synthesize_case(c);
+  test::for_each_shard_body(shard, shards, [&](const SynthesisResult& body) {
     const BodyMeasurement a = measure(body.model), b = measure(body.model);
     ASSERT_EQ(a.values.values.size(), cat.size());
     for (std::size_t k = 0; k < cat.size(); ++k) {
@@ -174,7 +169,7 @@ void measure_shard(int shard, int shards) {
       EXPECT_TRUE(p.allFinite()) << name;
       EXPECT_EQ(p, b.landmarks.at(name)) << name;
     }
-  }
+  });
 }
 
 TEST(Measure, fifty_bodies_shard_1_of_4_measure_finite_and_repeatable) { measure_shard(0, 4); }

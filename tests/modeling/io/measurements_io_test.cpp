@@ -17,30 +17,9 @@ namespace sartor::modeling {
 namespace {
 
 namespace fs = std::filesystem;
+using test::throws_with;
+using test::write_file;
 using json = nlohmann::json;
-
-template <typename E, typename Fn>
-::testing::AssertionResult throws_with(Fn&& fn, std::initializer_list<std::string_view> parts) {
-  try {
-    fn();
-  } catch (const E& e) {
-    const std::string msg = e.what();
-    for (const std::string_view part : parts) {
-      if (msg.find(part) == std::string::npos)
-        return ::testing::AssertionFailure() << "message \"" << msg << "\" lacks \"" << part << "\"";
-    }
-    return ::testing::AssertionSuccess() << msg;
-  } catch (const std::exception& e) {
-    return ::testing::AssertionFailure() << "threw another type: " << e.what();
-  }
-  return ::testing::AssertionFailure() << "did not throw";
-}
-
-void write_file(const fs::path& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  out << text;
-  ASSERT_TRUE(out.good()) << path;
-}
 
 // Plausible-looking values with every digit used, one measurement left unmeasured.
 Measurements fake_measurements() {

@@ -30,39 +30,9 @@ namespace sartor::modeling {
 namespace {
 
 namespace fs = std::filesystem;
-
-void write_file(const fs::path& path, std::string_view bytes) {
-  std::ofstream out(path, std::ios::binary);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  ASSERT_TRUE(out.good()) << path;
-}
-
-std::string slurp(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-// Passes when fn throws exactly E and the message holds every part.
-template <typename E, typename Fn>
-::testing::AssertionResult throws_with(Fn&& fn, std::initializer_list<std::string_view> parts) {
-  try {
-    fn();
-  } catch (const E& e) {
-    const std::string msg = e.what();
-    for (const std::string_view part : parts) {
-      if (msg.find(part) == std::string::npos) {
-        return ::testing::AssertionFailure()
-               << "message \"" << msg << "\" lacks \"" << part << "\"";
-      }
-    }
-    return ::testing::AssertionSuccess() << msg;
-  } catch (const std::exception& e) {
-    return ::testing::AssertionFailure() << "wrong exception type: " << e.what();
-  }
-  return ::testing::AssertionFailure() << "no exception";
-}
+using test::slurp;
+using test::throws_with;
+using test::write_file;
 
 // A closed, body-sized ellipsoid (UV sphere with poles), outward faces, with
 // coordinates that are not round numbers so exactness is really tested.

@@ -18,25 +18,9 @@ namespace sartor::modeling {
 namespace {
 
 namespace fs = std::filesystem;
+using test::throws_with;
+using test::write_file;
 using json = nlohmann::json;
-
-// Passes when fn throws exactly E and the message holds every part.
-template <typename E, typename Fn>
-::testing::AssertionResult throws_with(Fn&& fn, std::initializer_list<std::string_view> parts) {
-  try {
-    fn();
-  } catch (const E& e) {
-    const std::string msg = e.what();
-    for (const std::string_view part : parts) {
-      if (msg.find(part) == std::string::npos)
-        return ::testing::AssertionFailure() << "message \"" << msg << "\" lacks \"" << part << "\"";
-    }
-    return ::testing::AssertionSuccess() << msg;
-  } catch (const std::exception& e) {
-    return ::testing::AssertionFailure() << "threw another type: " << e.what();
-  }
-  return ::testing::AssertionFailure() << "did not throw";
-}
 
 // A valid model whose numbers use all 53 bits: random centres, radii, tensions and
 // rotated orthonormal frames, and a few landmarks.
@@ -125,7 +109,7 @@ TEST(ModelIo, missing_or_unreadable_file_is_io_error) {
 
 TEST(ModelIo, bad_file_content_names_the_file) {
   const fs::path dir = test::scratch_dir();
-  std::ofstream(dir / "bad.model.json") << "{\"topology\": ";
+  write_file(dir / "bad.model.json", "{\"topology\": ");
   EXPECT_TRUE(throws_with<InvalidInputError>([&] { read_model(dir / "bad.model.json"); },
                                              {"bad.model.json", "not valid JSON"}));
 }

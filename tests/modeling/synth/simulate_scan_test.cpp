@@ -6,84 +6,21 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <fstream>
-#include <map>
 #include <numbers>
-#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "modeling/core/errors.h"
+#include "modeling/io/mesh_io.h"
 #include "tests/helpers.h"
 
 namespace sartor::modeling {
 namespace {
 
-// An icosphere: the icosahedron subdivided `levels` times, outward faces.
-TriMesh icosphere(double radius, int levels, const Vec3& centre) {
-  const double t = (1 + std::sqrt(5.0)) / 2;
-  std::vector<Vec3> v = {{-1, t, 0},  {1, t, 0},  {-1, -t, 0}, {1, -t, 0}, {0, -1, t},  {0, 1, t},
-                         {0, -1, -t}, {0, 1, -t}, {t, 0, -1},  {t, 0, 1},  {-t, 0, -1}, {-t, 0, 1}};
-  std::vector<std::array<int, 3>> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
-                                       {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
-                                       {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
-                                       {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
-  for (auto& p : v) p.normalize();
-  for (int l = 0; l < levels; ++l) {
-    std::map<std::pair<int, int>, int> mid;
-    auto midpoint = [&](int a, int b) {
-      const auto key = std::minmax(a, b);
-      auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      v.push_back((v[a] + v[b]).normalized());
-      return mid[key] = static_cast<int>(v.size()) - 1;
-    };
-    std::vector<std::array<int, 3>> g;
-    for (const auto& [a, b, c] : f) {
-      const int ab = midpoint(a, b), bc = midpoint(b, c), ca = midpoint(c, a);
-      g.push_back({a, ab, ca});
-      g.push_back({b, bc, ab});
-      g.push_back({c, ca, bc});
-      g.push_back({ab, bc, ca});
-    }
-    f = std::move(g);
-  }
-  TriMesh m;
-  m.vertices.resize(static_cast<Eigen::Index>(v.size()), 3);
-  for (std::size_t i = 0; i < v.size(); ++i)
-    m.vertices.row(static_cast<Eigen::Index>(i)) = (centre + radius * v[i]).transpose();
-  m.faces.resize(static_cast<Eigen::Index>(f.size()), 3);
-  for (std::size_t i = 0; i < f.size(); ++i)
-    m.faces.row(static_cast<Eigen::Index>(i)) << f[i][0], f[i][1], f[i][2];
-  return m;
-}
-
-// An axis-aligned box [lo, hi], 12 outward triangles.
-TriMesh box(const Vec3& lo, const Vec3& hi) {
-  TriMesh m;
-  m.vertices.resize(8, 3);
-  for (int i = 0; i < 8; ++i)
-    m.vertices.row(i) << (i & 1 ? hi.x() : lo.x()), (i & 2 ? hi.y() : lo.y()),
-        (i & 4 ? hi.z() : lo.z());
-  m.faces.resize(12, 3);
-  m.faces << 0, 2, 1, 1, 2, 3,  // z = lo
-      4, 5, 6, 5, 7, 6,         // z = hi
-      0, 1, 4, 1, 5, 4,         // y = lo
-      2, 6, 3, 3, 6, 7,         // y = hi
-      0, 4, 2, 2, 4, 6,         // x = lo
-      1, 3, 5, 3, 7, 5;         // x = hi
-  return m;
-}
-
-TriMesh merge(const TriMesh& a, const TriMesh& b) {
-  TriMesh m;
-  m.vertices.resize(a.vertices.rows() + b.vertices.rows(), 3);
-  m.vertices << a.vertices, b.vertices;
-  m.faces.resize(a.faces.rows() + b.faces.rows(), 3);
-  m.faces << a.faces, (b.faces.array() + static_cast<int>(a.vertices.rows())).matrix();
-  return m;
-}
+using test::box;
+using test::icosphere;
+using test::merge;
 
 // Only the scan of the body: no stray points, clusters or floor.
 ScanSimOptions body_only(std::size_t target) {
@@ -376,34 +313,6 @@ TEST(SimulateScan, rejects_invalid_options_and_meshes) {
 
 // ---- the MakeHuman body from the shared data -----------------------------------------
 
-// A minimal OBJ reader (v and f lines, polygons fanned) for this test only.
-TriMesh read_obj(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  std::vector<double> v;
-  std::vector<int> f;
-  std::string line;
-  while (std::getline(in, line)) {
-    std::istringstream s(line);
-    std::string tag;
-    s >> tag;
-    if (tag == "v") {
-      double x, y, z;
-      s >> x >> y >> z;
-      v.insert(v.end(), {x, y, z});
-    } else if (tag == "f") {
-      std::vector<int> idx;
-      std::string tok;
-      while (s >> tok) idx.push_back(std::stoi(tok.substr(0, tok.find('/'))) - 1);
-      for (std::size_t k = 1; k + 1 < idx.size(); ++k)
-        f.insert(f.end(), {idx[0], idx[k], idx[k + 1]});
-    }
-  }
-  TriMesh m;
-  m.vertices = Eigen::Map<Points>(v.data(), static_cast<Eigen::Index>(v.size() / 3), 3);
-  m.faces = Eigen::Map<Faces>(f.data(), static_cast<Eigen::Index>(f.size() / 3), 3);
-  return m;
-}
-
 double point_triangle_distance(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
   // Distance to the plane when the projection falls inside, else to the edges.
   const Vec3 n = (b - a).cross(c - a);
@@ -424,7 +333,7 @@ double point_triangle_distance(const Vec3& p, const Vec3& a, const Vec3& b, cons
 
 TEST(SimulateScan, scans_the_makehuman_body_close_to_its_surface) {
   SARTOR_REQUIRE_SHARED_DATA(data);
-  const TriMesh body = read_obj(data / "makehuman" / "mh_dev00_female.obj");
+  const TriMesh body = read_mesh(data / "makehuman" / "mh_dev00_female.obj");
   ASSERT_EQ(body.vertices.rows(), 13380);
   const auto res = simulate_scan(body, {}, 2024);
   EXPECT_NEAR(static_cast<double>(res.body_points), 400'000, 40'000);
