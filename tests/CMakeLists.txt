@@ -45,6 +45,7 @@ sartor_test(scan_test
   modeling/scan/filter_noise_test.cpp
   modeling/scan/orient_test.cpp)
 sartor_test(db_test db/database_test.cpp)
+sartor_test(surrogate_test surrogate/shape_space_test.cpp)
 sartor_test(cli_test cli/cli_test.cpp)
 
 if(SARTOR_BUILD_BENCHMARKS)
