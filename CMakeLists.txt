@@ -81,6 +81,7 @@ add_library(sartor_modeling
   modeling/scan/filter_noise.cpp
   modeling/scan/orient.cpp
   modeling/scan/process_scan.cpp
+  modeling/scan/fit_body.cpp
 )
 add_library(sartor::modeling ALIAS sartor_modeling)
 target_include_directories(sartor_modeling PUBLIC

@@ -4,7 +4,9 @@
 
 #include <fmt/format.h>
 
+#include "modeling/body/build_mesh.h"
 #include "modeling/core/errors.h"
+#include "modeling/scan/fit_body.h"
 
 namespace sartor::modeling {
 
@@ -59,10 +61,21 @@ ScanResult process_scan(const Points& raw, const ScanOptions& opts, const std::s
     rep.removed_floor = clean.removed_floor;
     rep.removed_isolated = clean.removed_isolated;
     rep.removed_clusters = clean.removed_clusters;
+    // Noise clusters are small; a removed part a quarter the size of the body
+    // is another person (or a large object) in the booth.
+    if (clean.removed_clusters > clean.kept / 4)
+      throw InvalidInputError(fmt::format(
+          "a second body ({} points beside the {} kept) stands apart from this one: one person per scan",
+          clean.removed_clusters, clean.kept));
     const OrientResult o = orient(clean.points, opts.orientation);
     rep.yaw_deg = o.yaw_deg;
     rep.facing_deg = o.facing_deg;
-    throw SolverError("the feature-model fit is not implemented yet");
+    const CloudMeasures cm = measure_cloud(o.points);
+    rep.landmarks = cm.landmarks;
+    out.model = fit_feature_model(o.points, cm, &rep.sections);
+    out.measured = measure(out.model);
+    out.model.landmarks = out.measured.landmarks;
+    out.mesh = build_mesh(out.model);
   } catch (const InvalidInputError& e) {
     throw InvalidInputError(source + ": " + e.what());
   } catch (const SolverError& e) {

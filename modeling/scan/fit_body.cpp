@@ -1,0 +1,1229 @@
+#include "modeling/scan/fit_body.h"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <numeric>
+#include <optional>
+#include <unordered_map>
+
+#include <ceres/ceres.h>
+#include <fmt/format.h>
+
+#include "modeling/body/build_mesh.h"
+#include "modeling/core/errors.h"
+#include "modeling/core/section_geometry.h"
+#include "modeling/synth/synthesize_body.h"
+
+namespace sartor::modeling {
+namespace {
+
+constexpr double kPi = M_PI;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// ---- the cloud, bucketed by height --------------------------------------------
+
+// Points bucketed by whole millimetres of height (a counting sort), so a slab
+// touches only the points of its height range.
+class Cloud {
+ public:
+  explicit Cloud(const Points& p) : P_(p) {
+    const int n = int(p.rows());
+    top_ = p.col(2).maxCoeff();
+    const int nb = int(std::ceil(std::max(top_, 1.0))) + 2;
+    start_.assign(nb + 1, 0);
+    for (int i = 0; i < n; ++i) ++start_[bucket(p(i, 2)) + 1];
+    for (int b = 0; b < nb; ++b) start_[b + 1] += start_[b];
+    order_.resize(n);
+    std::vector<int> fill(start_.begin(), start_.end() - 1);
+    for (int i = 0; i < n; ++i) order_[fill[bucket(p(i, 2))]++] = i;
+  }
+  const Points& points() const { return P_; }
+  double top() const { return top_; }
+  /// Calls f(index) for every point with z in [z0, z1].
+  template <class F>
+  void for_z(double z0, double z1, F&& f) const {
+    const int b0 = bucket(z0), b1 = bucket(z1);
+    for (int k = start_[b0]; k < start_[b1 + 1]; ++k) {
+      const int i = order_[k];
+      const double z = P_(i, 2);
+      if (z >= z0 && z <= z1) f(i);
+    }
+  }
+  Vec3 at(int i) const { return P_.row(i).transpose(); }
+
+ private:
+  int bucket(double z) const {
+    return std::clamp(int(std::floor(z)), 0, int(start_.size()) - 2);
+  }
+  const Points& P_;
+  double top_ = 0;
+  std::vector<int> start_, order_;
+};
+
+// A plane with in-plane axes u (angle 0) and v (angle pi / 2).
+struct Plane {
+  Vec3 c = Vec3::Zero(), n = Vec3::UnitZ(), u = Vec3::UnitX(), v = Vec3::UnitY();
+};
+
+Plane horizontal(double z, double cx = 0, double cy = 0) {
+  Plane p;
+  p.c = Vec3(cx, cy, z);
+  return p;
+}
+
+Plane plane_with(const Vec3& c, const Vec3& n, const Vec3& u_hint) {
+  Plane p;
+  p.c = c;
+  p.n = n.normalized();
+  p.u = (u_hint - u_hint.dot(p.n) * p.n).normalized();
+  p.v = p.n.cross(p.u);
+  return p;
+}
+
+// Points near a plane: in-plane coordinates (u, v) and the offset along the
+// normal (d), one row each.
+using Slab = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
+
+// The points within `half` of the plane and `rmax` of its centre that pass `keep`.
+Slab slab(const Cloud& cloud, const Plane& pl, double half, double rmax,
+             const std::function<bool(const Vec3&)>& keep = {}) {
+  const double nz = std::min(1.0, std::abs(pl.n.z()));
+  const double zr = rmax * std::sqrt(std::max(0.0, 1 - nz * nz)) + half / std::max(nz, 0.05);
+  std::vector<Vec3> out;
+  cloud.for_z(pl.c.z() - zr, pl.c.z() + zr, [&](int i) {
+    const Vec3 d = cloud.at(i) - pl.c;
+    const double off = d.dot(pl.n);
+    if (std::abs(off) > half) return;
+    const double a = d.dot(pl.u), b = d.dot(pl.v);
+    if (a * a + b * b > rmax * rmax) return;
+    if (keep && !keep(cloud.at(i))) return;
+    out.emplace_back(a, b, off);
+  });
+  Slab q(int(out.size()), 3);
+  for (int i = 0; i < int(out.size()); ++i) q.row(i) = out[i].transpose();
+  return q;
+}
+
+// ---- polar contours (Wang-Chang-Yuen §5.2, eq. 4) -----------------------------
+
+// A contour as radii in B equal angular sectors about the origin; sectors without
+// points are holes, filled from their neighbours (§5.4).
+struct Polar {
+  std::vector<double> r;
+  std::vector<char> seen;
+  int holes = 0;
+  int bins() const { return int(r.size()); }
+  double angle(int j) const { return (j + 0.5) * 2 * kPi / bins(); }
+  Vec2 point(int j) const { return r[j] * Vec2(std::cos(angle(j)), std::sin(angle(j))); }
+};
+
+// Each sector's radius is taken from its innermost points (those within `band`
+// of its 10th percentile: the surface nearest the centre, not another part, an
+// arm, just outside it): the radius at the plane itself, by a straight-line fit
+// of radius against the offset from the plane (a surface that meets the plane
+// at a grazing angle, under a bust, spreads a slab's points over a wide range of
+// radii), refitted once without the points more than 3 mm off.
+Polar polar(const Slab& q, int B, double band = 10, int min_count = 2) {
+  struct Sample {
+    double r, d;
+  };
+  std::vector<std::vector<Sample>> bins(B);
+  for (int i = 0; i < q.rows(); ++i) {
+    double a = std::atan2(q(i, 1), q(i, 0));
+    if (a < 0) a += 2 * kPi;
+    const int j = std::min(B - 1, int(a / (2 * kPi) * B));
+    bins[j].push_back({std::hypot(q(i, 0), q(i, 1)), q(i, 2)});
+  }
+  Polar p;
+  p.r.assign(B, kNaN);
+  p.seen.assign(B, 0);
+  for (int j = 0; j < B; ++j) {
+    auto& b = bins[j];
+    if (int(b.size()) < std::max(2, min_count)) continue;
+    std::sort(b.begin(), b.end(), [](const Sample& x, const Sample& y) { return x.r < y.r; });
+    const double lo = b[b.size() / 10].r;
+    std::vector<Sample> in;
+    for (const auto& s : b)
+      if (s.r >= lo - 3 && s.r <= lo + band) in.push_back(s);
+    double r0 = in[in.size() / 2].r;
+    if (in.size() >= 6) {
+      for (int pass = 0; pass < 2; ++pass) {
+        double n = 0, sd = 0, sr = 0, sdd = 0, sdr = 0;
+        for (const auto& s : in) n += 1, sd += s.d, sr += s.r, sdd += s.d * s.d, sdr += s.d * s.r;
+        const double vd = sdd - sd * sd / n;
+        if (vd < 1e-6 * n) break;
+        const double k = (sdr - sd * sr / n) / vd;
+        const double c = (sr - k * sd) / n;
+        r0 = c;
+        if (pass == 0) {
+          std::vector<Sample> kept;
+          for (const auto& s : b)
+            if (std::abs(s.r - (c + k * s.d)) < 3) kept.push_back(s);
+          if (kept.size() < 6) break;
+          in.swap(kept);
+        }
+      }
+    }
+    p.r[j] = r0;
+    p.seen[j] = 1;
+  }
+  return p;
+}
+
+// Fill holes (§5.4): a short run of empty sectors by the umbrella operator,
+// whose fixed point on the ring of sectors is linear interpolation; a longer one
+// by the thin-plate operator, whose fixed point (least bending) is the cubic
+// Hermite curve matching the radii and slopes at both ends. Returns false when
+// fewer than a quarter of the sectors hold data.
+bool fill_holes(Polar& p) {
+  const int B = p.bins();
+  int seen = 0;
+  for (char s : p.seen) seen += s;
+  p.holes = B - seen;
+  if (seen < B / 4) return false;
+  auto wrap = [B](int j) { return ((j % B) + B) % B; };
+  std::vector<char> done(p.seen.begin(), p.seen.end());
+  for (int j = 0; j < B; ++j) {
+    if (done[j]) continue;
+    int a = j - 1, b = j + 1;
+    while (!p.seen[wrap(a)]) --a;
+    while (!p.seen[wrap(b)]) ++b;
+    const int n = b - a;
+    const double ra = p.r[wrap(a)], rb = p.r[wrap(b)];
+    // End slopes from the data outside the run (one-sided differences).
+    auto slope_at = [&](int e, int dir) {
+      const int f = e - dir, g = e - 2 * dir;
+      if (p.seen[wrap(f)] && p.seen[wrap(g)]) return dir * (p.r[wrap(e)] - p.r[wrap(g)]) / 2.0;
+      if (p.seen[wrap(f)]) return dir * (p.r[wrap(e)] - p.r[wrap(f)]);
+      return 0.0;
+    };
+    const double ma = slope_at(a, 1), mb = slope_at(b, -1);
+    const double lo = 0.8 * std::min(ra, rb), hi = 1.25 * std::max(ra, rb);
+    for (int k = a + 1; k < b; ++k) {
+      const double t = double(k - a) / n;
+      double r = ra + (rb - ra) * t;
+      if (n > 3) {
+        const double t2 = t * t, t3 = t2 * t;
+        r = (2 * t3 - 3 * t2 + 1) * ra + (t3 - 2 * t2 + t) * n * ma + (-2 * t3 + 3 * t2) * rb +
+            (t3 - t2) * n * mb;
+        r = std::clamp(r, lo, hi);
+      }
+      p.r[wrap(k)] = r;
+      done[wrap(k)] = 1;
+    }
+  }
+  return true;
+}
+
+Points2 polygon(const Polar& p) {
+  Points2 q(p.bins(), 2);
+  for (int j = 0; j < p.bins(); ++j) q.row(j) = p.point(j).transpose();
+  return q;
+}
+
+// Radius of a filled contour at any angle (linear between sector centres).
+double radius_at(const Polar& p, double a) {
+  const int B = p.bins();
+  a = std::fmod(a, 2 * kPi);
+  if (a < 0) a += 2 * kPi;
+  const double f = a / (2 * kPi) * B - 0.5;
+  const int j0 = int(std::floor(f));
+  const double w = f - j0;
+  return (1 - w) * p.r[((j0 % B) + B) % B] + w * p.r[((j0 + 1) % B + B) % B];
+}
+
+// A slice's contour, its centre re-estimated once from the data.
+struct Contour {
+  Polar polar;
+  Vec2 centre = Vec2::Zero();  // in-plane, relative to the plane's centre
+  int points = 0;
+  bool ok = false;
+  double girth() const { return hull_perimeter(polygon(polar)); }
+  // Extents along u and v.
+  double extent_u() const {
+    const Points2 q = polygon(polar);
+    return q.col(0).maxCoeff() - q.col(0).minCoeff();
+  }
+  double extent_v() const {
+    const Points2 q = polygon(polar);
+    return q.col(1).maxCoeff() - q.col(1).minCoeff();
+  }
+};
+
+Contour contour_of(Slab q, int B = 96, bool recentre = true, int min_count = 2) {
+  Contour c;
+  c.points = int(q.rows());
+  if (q.rows() < 12) return c;
+  if (recentre) {
+    // The centre of the bounding box: the centroid leans towards the denser side.
+    const Vec2 lo = q.leftCols(2).colwise().minCoeff().transpose(), hi = q.leftCols(2).colwise().maxCoeff().transpose();
+    c.centre = 0.5 * (lo + hi);
+    q.leftCols(2).rowwise() -= c.centre.transpose();
+  }
+  c.polar = polar(q, B, 10, min_count);
+  c.ok = fill_holes(c.polar);
+  return c;
+}
+
+// ---- connected parts of a horizontal slice ----------------------------------
+
+struct Comp {
+  std::vector<int> members;  // rows of the slice
+  Vec2 lo, hi, centroid;
+};
+
+// Connected parts of a slice's points on a grid of `cell` (8-neighbourhood),
+// largest first.
+std::vector<Comp> components(const Slab& q, double cell) {
+  std::unordered_map<long long, std::vector<int>> grid;
+  auto key = [](long long ix, long long iy) { return (ix << 32) ^ (iy & 0xffffffffLL); };
+  for (int i = 0; i < q.rows(); ++i)
+    grid[key(std::llround(std::floor(q(i, 0) / cell)), std::llround(std::floor(q(i, 1) / cell)))].push_back(i);
+  std::unordered_map<long long, int> label;
+  std::vector<Comp> comps;
+  for (const auto& [k, pts] : grid) {
+    if (label.count(k)) continue;
+    const int id = int(comps.size());
+    comps.emplace_back();
+    std::vector<long long> stack{k};
+    label[k] = id;
+    while (!stack.empty()) {
+      const long long c = stack.back();
+      stack.pop_back();
+      const auto& cell_pts = grid[c];
+      comps[id].members.insert(comps[id].members.end(), cell_pts.begin(), cell_pts.end());
+      const long long ix = c >> 32, iy = (long long)(int)(c & 0xffffffffLL);
+      for (long long dx = -1; dx <= 1; ++dx)
+        for (long long dy = -1; dy <= 1; ++dy) {
+          const long long nk = key(ix + dx, iy + dy);
+          if (!label.count(nk) && grid.count(nk)) label[nk] = id, stack.push_back(nk);
+        }
+    }
+  }
+  for (auto& c : comps) {
+    c.lo = Vec2::Constant(1e18), c.hi = Vec2::Constant(-1e18), c.centroid = Vec2::Zero();
+    for (int i : c.members) {
+      const Vec2 p(q(i, 0), q(i, 1));
+      c.lo = c.lo.cwiseMin(p), c.hi = c.hi.cwiseMax(p), c.centroid += p;
+    }
+    c.centroid /= double(c.members.size());
+  }
+  std::sort(comps.begin(), comps.end(),
+            [](const Comp& a, const Comp& b) { return a.members.size() > b.members.size(); });
+  return comps;
+}
+
+Slab rows_of(const Slab& q, const std::vector<int>& rows) {
+  Slab out(int(rows.size()), 3);
+  for (int i = 0; i < int(rows.size()); ++i) out.row(i) = q.row(rows[i]);
+  return out;
+}
+
+// ---- profiles and breakpoints --------------------------------------------------
+
+// The breakpoint of a profile: the sample at which two least-squares lines, one
+// over the `w` before it and one over the `w` after it, fit best together.
+// Returns the index, or -1 when the range is too short.
+int breakpoint(const std::vector<double>& t, const std::vector<double>& f, double w) {
+  auto sse = [&](int a, int b) {  // line fit over samples [a, b)
+    const int n = b - a;
+    if (n < 3) return 1e18;
+    double st = 0, sf = 0, stt = 0, stf = 0, sff = 0;
+    for (int i = a; i < b; ++i) st += t[i], sf += f[i], stt += t[i] * t[i], stf += t[i] * f[i], sff += f[i] * f[i];
+    const double vt = stt - st * st / n, cf = stf - st * sf / n, vf = sff - sf * sf / n;
+    return vt > 1e-12 ? vf - cf * cf / vt : vf;
+  };
+  int best = -1;
+  double best_e = 1e18;
+  const int n = int(t.size());
+  for (int k = 0; k < n; ++k) {
+    int a = k, b = k;
+    while (a > 0 && t[k] - t[a - 1] <= w) --a;
+    while (b + 1 < n && t[b + 1] - t[k] <= w) ++b;
+    if (k - a < 4 || b - k < 4) continue;
+    const double e = sse(a, k + 1) + sse(k, b + 1);
+    if (e < best_e) best_e = e, best = k;
+  }
+  return best;
+}
+
+
+// ---- the detector ---------------------------------------------------------------
+
+struct ArmAxis {
+  Vec3 p = Vec3::Zero(), d = -Vec3::UnitZ();  // a point and the direction down the arm
+  double r = 40;                              // its radius (upper arm)
+  double z_sep = kNaN;                        // highest level the arm is apart from the torso
+  bool ok = false;
+};
+
+struct Detector {
+  const Cloud& C;
+  CloudMeasures& out;
+  double H = 0;
+  ArmAxis arm[2];
+
+  // A point of an arm: near its axis, on its side.
+  bool on_arm(const Vec3& p) const {
+    for (int s = 0; s < 2; ++s) {
+      const ArmAxis& a = arm[s];
+      if (!a.ok || (s == 0 ? p.y() < 0 : p.y() > 0)) continue;
+      const Vec3 d = p - a.p;
+      if ((d - d.dot(a.d) * a.d).norm() < 1.25 * a.r) return true;
+    }
+    return false;
+  }
+
+  void landmark(const std::string& name, double value, bool fell_back, const std::string& rule) {
+    out.landmarks.push_back({name, value, fell_back, rule});
+  }
+
+  // The torso's part of a horizontal slice: the largest connected part near the
+  // body's axis (arms and legs, when apart, are other parts).
+  Contour torso_slice(double z, double half = 2.0, double* front = nullptr, double* back = nullptr) {
+    const Slab q = slab(C, horizontal(z), half, 0.45 * H);
+    if (q.rows() < 30) return {};
+    const auto comps = components(q, 6);
+    // The torso may be several parts (the sides under the arms are often
+    // unseen): every part but the arms' (parts about an arm's axis).
+    double ya[2] = {kNaN, kNaN};
+    for (int s = 0; s < 2; ++s) {
+      const ArmAxis& a = arm[s];
+      if (a.ok && std::abs(a.d.z()) > 1e-6) ya[s] = a.p.y() + (z - a.p.z()) / a.d.z() * a.d.y();
+    }
+    std::vector<int> keep;
+    for (const auto& t : comps) {
+      if (t.members.size() < 6) continue;
+      bool is_arm = false, merged[2] = {false, false};
+      for (int s = 0; s < 2; ++s) {
+        if (!std::isfinite(ya[s])) continue;
+        const double r = arm[s].r;
+        const double inner = s == 0 ? t.lo.y() : -t.hi.y(), outer = s == 0 ? t.hi.y() : -t.lo.y();
+        const double yas = s == 0 ? ya[s] : -ya[s];
+        if (inner > yas - 2.0 * r) is_arm = true;            // lies about the axis
+        else if (outer > yas - 0.8 * r) merged[s] = true;     // reaches into the arm
+      }
+      if (is_arm) continue;
+      for (int i : t.members) {
+        const Vec2 p(q(i, 0), q(i, 1));
+        const int s = p.y() > 0 ? 0 : 1;
+        if (merged[s] && on_arm(Vec3(p.x(), p.y(), z))) continue;
+        keep.push_back(i);
+      }
+    }
+    if (keep.size() < 30) return {};
+    Contour c = contour_of(rows_of(q, keep));
+    if (front) *front = c.centre.x() + radius_at(c.polar, 0);
+    if (back) *back = c.centre.x() - radius_at(c.polar, kPi);
+    return c;
+  }
+
+  // A leg's part of a horizontal slice below the crotch (side +1 left, y > 0).
+  Contour leg_slice(double z, int side, Vec2* centre = nullptr) {
+    const Slab q = slab(C, horizontal(z), 2.0, 0.4 * H, [&](const Vec3& p) { return side * p.y() > -5; });
+    if (q.rows() < 20) return {};
+    const auto comps = components(q, 8);
+    int best = -1;
+    for (int k = 0; k < int(comps.size()); ++k) {
+      if (std::abs(comps[k].centroid.y()) > 0.14 * H) continue;
+      if (comps[k].members.size() < 20) continue;
+      best = k;
+      break;
+    }
+    if (best < 0) return {};
+    Contour c = contour_of(rows_of(q, comps[best].members));
+    if (centre) *centre = c.centre;
+    return c;
+  }
+
+  void run();
+};
+
+void Detector::run() {
+  const Points& P = C.points();
+  auto& V = out.values;
+  auto& A = out.ansur;
+
+  // Stature: the crown, as the apex of a quadric fitted to the top of the head
+  // (the scanner sees it at grazing angles, often with a hole at the top).
+  {
+    std::vector<Vec3> top;
+    C.for_z(C.top() - 35, C.top(), [&](int i) { top.push_back(C.at(i)); });
+    H = C.top();
+    if (top.size() >= 30) {
+      Eigen::MatrixXd M(top.size(), 6);
+      Eigen::VectorXd b(top.size());
+      Vec3 m = Vec3::Zero();
+      for (const auto& p : top) m += p;
+      m /= double(top.size());
+      for (std::size_t i = 0; i < top.size(); ++i) {
+        const double x = top[i].x() - m.x(), y = top[i].y() - m.y();
+        M.row(i) << 1, x, y, x * x, y * y, x * y;
+        b[i] = top[i].z();
+      }
+      const Eigen::VectorXd c = M.colPivHouseholderQr().solve(b);
+      // Apex of z = c0 + c1 x + c2 y + c3 x^2 + c4 y^2 + c5 x y (a cap: c3, c4 < 0).
+      Eigen::Matrix2d Q;
+      Q << 2 * c[3], c[5], c[5], 2 * c[4];
+      if (Q.determinant() > 0 && Q(0, 0) < 0) {
+        const Vec2 x0 = Q.ldlt().solve(-Vec2(c[1], c[2]));
+        const double z = c[0] + c[1] * x0.x() + c[2] * x0.y() + c[3] * x0.x() * x0.x() +
+                         c[4] * x0.y() * x0.y() + c[5] * x0.x() * x0.y();
+        if (x0.norm() < 60 && z >= C.top() - 5 && z <= C.top() + 15) H = z;
+      }
+    }
+    V["stature"] = H;
+    landmark("vertex", H, false, "apex of the crown's fitted quadric");
+  }
+
+  // Crotch (§5.1): where the two leg loops join the torso: the lowest point of
+  // the mid-sagittal section of the trunk, found as its polar contour from
+  // inside the pelvis (an unseen crotch is a hole, filled from its sides).
+  double zc = kNaN, x_pelvis = 0;
+  {
+    const Slab q = slab(C, horizontal(0.56 * H), 2.0, 0.3 * H);
+    if (q.rows() < 30) throw InvalidInputError("no trunk at 56% of the height: not a standing person");
+    const auto comps = components(q, 8);
+    int best = 0;
+    for (int k = 0; k < int(comps.size()) && k < 3; ++k)
+      if (comps[k].members.size() > comps[0].members.size() / 3 &&
+          std::abs(comps[k].centroid.y()) < std::abs(comps[best].centroid.y()))
+        best = k;
+    x_pelvis = 0.5 * (comps[best].lo.x() + comps[best].hi.x());
+    const Plane pl = plane_with(Vec3(x_pelvis, 0, 0.56 * H), Vec3::UnitY(), Vec3::UnitX());
+    const Slab sq = slab(C, pl, 1.5, 0.22 * H);
+    // Sparse sectors are holes: a few points leak in from the thighs' inner sides.
+    Contour c = contour_of(sq, 180, false, std::max(3, int(sq.rows() / 180 / 4)));
+    double lowest = 1e18;
+    if (c.ok)
+      for (int j = 0; j < c.polar.bins(); ++j) {
+        const Vec2 p = c.polar.point(j);
+        lowest = std::min(lowest, (pl.c + p.x() * pl.u + p.y() * pl.v).z());
+      }
+    // Two legs must stand apart below it.
+    bool two = false;
+    if (lowest < 1e17) {
+      Vec2 cl, cr;
+      const Contour l = leg_slice(lowest - 0.08 * H, +1, &cl), r = leg_slice(lowest - 0.08 * H, -1, &cr);
+      two = l.ok && r.ok && cl.y() > 10 && cr.y() < -10;
+    }
+    if (!two) throw InvalidInputError("no two legs below a crotch: not a whole standing person (a partial scan?)");
+    // The legs' inner sides meet the torso in a crease that the section above
+    // cannot tell from their walls: along the crease, the highest mid-sagittal
+    // point at each front-back position is the crease itself (the trunk above it
+    // is hollow); the crotch is the lowest of them.
+    {
+      const double w0 = lowest - 10, w1 = lowest + 0.06 * H, bin = 6;
+      const int nb = int(0.24 * H / bin);
+      std::vector<std::vector<double>> zb(nb);
+      C.for_z(w0, w1, [&](int i) {
+        if (std::abs(P(i, 1)) >= 2) return;
+        const int b = int(std::floor((P(i, 0) - x_pelvis + 0.12 * H) / bin));
+        if (b >= 0 && b < nb) zb[b].push_back(P(i, 2));
+      });
+      double crease = 1e18;
+      for (auto& z : zb) {
+        if (z.size() < 3) continue;
+        std::sort(z.rbegin(), z.rend());
+        crease = std::min(crease, z[1]);
+      }
+      if (crease < 1e17 && crease > lowest) lowest = crease;
+    }
+    zc = lowest;
+    V["crotch_height"] = zc;
+    landmark("crotch", zc, false, "§5.1: lowest point of the mid-sagittal trunk section, where the leg loops join");
+  }
+
+  // Arms: parts of horizontal slices beside the torso, between the crotch and
+  // the shoulders; their centres give each arm's axis.
+  {
+    std::vector<Vec3> centres[2];
+    std::vector<double> radii[2];
+    for (double z = 0.86 * H; z > zc - 0.1 * H; z -= 6) {
+      const Slab q = slab(C, horizontal(z), 2.0, 0.6 * H);
+      if (q.rows() < 30) continue;
+      const auto comps = components(q, 6);
+      // The torso (or the two legs): the large parts near the axis.
+      double torso_half = 0;
+      for (const auto& c : comps)
+        if (c.members.size() >= comps[0].members.size() / 4 && std::abs(c.centroid.y()) < 0.09 * H)
+          torso_half = std::max({torso_half, std::abs(c.lo.y()), std::abs(c.hi.y())});
+      for (const auto& c : comps) {
+        if (c.members.size() < 15) continue;
+        const double y = c.centroid.y();
+        if (std::abs(y) < 0.09 * H) continue;
+        const int s = y > 0 ? 0 : 1;
+        // Beside the torso, not a part of it.
+        if ((s == 0 ? c.lo.y() : -c.hi.y()) < torso_half - 2) continue;
+        const Vec2 mid = 0.5 * (c.lo + c.hi);
+        centres[s].push_back(Vec3(mid.x(), mid.y(), z));
+        radii[s].push_back(0.5 * (c.hi.x() - c.lo.x()));
+        if (!std::isfinite(arm[s].z_sep) || z > arm[s].z_sep) arm[s].z_sep = z;
+      }
+    }
+    for (int s = 0; s < 2; ++s) {
+      auto& c = centres[s];
+      if (c.size() < 8) continue;
+      // Principal axis of the upper arm's and forearm's centres (the upper 70%:
+      // the hand may bend).
+      std::vector<int> idx(c.size());
+      std::iota(idx.begin(), idx.end(), 0);
+      std::sort(idx.begin(), idx.end(), [&](int a, int b) { return c[a].z() > c[b].z(); });
+      idx.resize(std::max<std::size_t>(8, idx.size() * 7 / 10));
+      Vec3 m = Vec3::Zero();
+      std::vector<double> r;
+      for (int i : idx) m += c[i], r.push_back(radii[s][i]);
+      m /= double(idx.size());
+      Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+      for (int i : idx) cov += (c[i] - m) * (c[i] - m).transpose();
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+      Vec3 d = es.eigenvectors().col(2);
+      if (d.z() > 0) d = -d;
+      std::sort(r.begin(), r.end());
+      arm[s].p = m, arm[s].d = d, arm[s].ok = true;
+      arm[s].r = r[r.size() * 3 / 4];
+    }
+    if (!arm[0].ok || !arm[1].ok)
+      throw InvalidInputError("the arms are not apart from the torso: not a standing person in the scanning posture");
+    double abd = 0;
+    for (int s = 0; s < 2; ++s) {
+      abd += std::atan2(std::abs(arm[s].d.y()), -arm[s].d.z()) * 180 / kPi;
+      out.arm_point[s] = arm[s].p, out.arm_dir[s] = arm[s].d, out.arm_radius[s] = arm[s].r;
+    }
+    out.arm_abduction_deg = abd / 2;
+  }
+
+  // Armpits (§6, rule 3): above the level where an arm parts from the torso, the
+  // lowest point of the bridge between them.
+  double z_ax = kNaN;
+  {
+    double zs[2];
+    for (int s = 0; s < 2; ++s) {
+      const double sy = s == 0 ? 1 : -1;
+      // The gap just below the separation level: torso side and arm side.
+      const double z0 = arm[s].z_sep - 4;
+      const Slab q = slab(C, horizontal(z0), 2.0, 0.6 * H);
+      const auto comps = components(q, 6);
+      double torso_side = 0, arm_side = 1e18, ax0 = 0, ax1 = 0;
+      for (const auto& c : comps) {
+        if (c.members.size() < 10) continue;
+        const double y = sy * c.centroid.y();
+        const double inner = sy > 0 ? c.lo.y() : -c.hi.y(), outer = sy > 0 ? c.hi.y() : -c.lo.y();
+        if (std::abs(c.centroid.y()) < 0.09 * H) torso_side = std::max(torso_side, outer);
+        else if (y > 0 && inner < arm_side) arm_side = inner, ax0 = c.lo.x(), ax1 = c.hi.x();
+      }
+      // Follow the gap up, 1 mm at a time, in front of the arm's extent, until
+      // it closes.
+      double apex = z0;
+      if (arm_side < 1e17 && arm_side > torso_side) {
+        double g0 = torso_side, g1 = arm_side;
+        for (double z = z0; z < z0 + 0.08 * H; z += 1) {
+          std::vector<double> ys;
+          C.for_z(z - 1, z + 1, [&](int i) {
+            const double y = sy * P(i, 1);
+            if (P(i, 0) >= ax0 && P(i, 0) <= ax1 && y > g0 - 25 && y < g1 + 25) ys.push_back(y);
+          });
+          std::sort(ys.begin(), ys.end());
+          double best = 0, b0 = 0, b1 = 0;
+          for (std::size_t k = 1; k < ys.size(); ++k) {
+            const double lo = ys[k - 1], hi = ys[k];
+            if (hi < g0 - 3 || lo > g1 + 3) continue;  // must overlap the gap below
+            if (hi - lo > best) best = hi - lo, b0 = lo, b1 = hi;
+          }
+          apex = z;
+          if (best < 2.5) break;
+          g0 = b0, g1 = b1;
+        }
+      }
+      zs[s] = apex;
+    }
+    z_ax = 0.5 * (zs[0] + zs[1]);
+    V["axilla_height"] = z_ax;
+    landmark("armpit_left", zs[0], false, "§6 rule 3: top of the gap between arm and torso");
+    landmark("armpit_right", zs[1], false, "§6 rule 3: top of the gap between arm and torso");
+    if (!(z_ax > zc + 0.15 * H)) throw InvalidInputError("the armpits lie too close to the crotch: no human proportions");
+  }
+
+  // Torso profile between the crotch and the armpits, every 3 mm.
+  struct Level {
+    double z, girth, breadth, depth, front, back;
+  };
+  std::vector<Level> torso;
+  for (double z = zc + 4; z < z_ax - 3; z += 3) {
+    double f = 0, b = 0;
+    const Contour c = torso_slice(z, 2.0, &f, &b);
+    if (!c.ok) continue;
+    torso.push_back({z, c.girth(), c.extent_v(), c.extent_u(), f, b});
+  }
+  if (torso.size() < 20) throw InvalidInputError("too little torso between the crotch and the armpits");
+  auto level_at = [&](double z) -> Level {
+    double f = 0, b = 0;
+    const Contour c = torso_slice(z, 2.0, &f, &b);
+    return {z, c.girth(), c.extent_v(), c.extent_u(), f, b};
+  };
+
+  // Bust (bust point level): the largest torso girth in the 12% of stature below
+  // the armpits.
+  double z_bust = kNaN;
+  {
+    double best = -1;
+    for (const auto& l : torso)
+      if (l.z >= z_ax - 0.12 * H && l.z < z_ax - 4 && l.girth > best) best = l.girth, z_bust = l.z;
+    const Level l = level_at(z_bust);
+    V["bust_height"] = z_bust;
+    V["bust_girth"] = l.girth;
+    V["bust_depth"] = l.depth;
+    A["chestbreadth"] = l.breadth;
+    // Sex from the bust's prominence over the underbust (synthesis shapes breasts).
+    const Level u = level_at(z_bust - 0.04 * H);
+    out.female = l.girth - u.girth > 0.06 * l.girth;
+    landmark("bust", z_bust, false, "§6: largest torso girth below the armpits");
+  }
+  // Hip: the greatest posterior protrusion of the buttocks above the crotch.
+  double z_hip = kNaN;
+  {
+    double back = 1e18;
+    for (const auto& l : torso)
+      if (l.z <= zc + 0.16 * H && l.back < back) back = l.back, z_hip = l.z;
+    const Level l = level_at(z_hip);
+    V["hip_height"] = z_hip;
+    V["hip_girth"] = l.girth;
+    V["hip_breadth"] = l.breadth;
+    V["hip_depth"] = l.depth;
+    landmark("hip", z_hip, false, "greatest posterior protrusion above the crotch");
+  }
+  // Natural waist: the smallest torso girth between the hip and the bust.
+  double z_waist = kNaN;
+  {
+    double best = 1e18;
+    for (const auto& l : torso)
+      if (l.z > z_hip + 10 && l.z < z_bust - 10 && l.girth < best) best = l.girth, z_waist = l.z;
+    bool fb = !std::isfinite(z_waist);
+    if (fb) z_waist = 0.5 * (z_hip + z_bust);
+    A["tenthribheight"] = z_waist;
+    A["iliocristaleheight"] = z_waist;
+    landmark("waist", z_waist, fb, fb ? "§8 default: half-way between hip and bust" : "smallest girth between hip and bust");
+  }
+  // Navel (§6 rules 4-6): a dimple on the front centre line between hip and
+  // waist; without one, the belly's most anterior point; else the default
+  // proportion.
+  double z_om = kNaN;
+  {
+    std::vector<double> zz, fx;
+    for (const auto& l : torso)
+      if (l.z > z_hip + 20 && l.z < z_waist - 5) zz.push_back(l.z), fx.push_back(l.front);
+    std::string rule;
+    bool fb = false;
+    // Dimple: the front dips at least 5 mm below the line of its neighbours
+    // 12 mm away, away from the hip and the waist.
+    double deepest = 5;
+    for (int i = 4; i + 4 < int(zz.size()); ++i) {
+      if (zz[i] < z_hip + 0.04 * H || zz[i] > z_waist - 0.01 * H) continue;
+      const double dip = 0.5 * (fx[i - 4] + fx[i + 4]) - fx[i];
+      if (dip > deepest) deepest = dip, z_om = zz[i];
+    }
+    if (std::isfinite(z_om)) {
+      rule = "§6 rule 4: navel dimple on the front centre line";
+    } else if (zz.size() > 8) {
+      // The belly's apex, when it stands out from both ends.
+      const auto it = std::max_element(fx.begin(), fx.end());
+      const int i = int(it - fx.begin());
+      if (i > 1 && i + 2 < int(fx.size()) && *it > fx.front() + 4 && *it > fx.back() + 4)
+        z_om = zz[i], rule = "§6 rule 5: most anterior point of the abdomen";
+    }
+    if (!std::isfinite(z_om)) {
+      // ANSUR II means: the navel lies 0.76 (women) to 0.83 (men) of the way
+      // from the buttock to the natural waist.
+      // An apple-shaped body has no waist above the hip: then 60% of stature.
+      fb = true;
+      if (z_waist > z_hip + 100) {
+        z_om = std::clamp(z_hip + 0.79 * (z_waist - z_hip), z_hip + 40, z_waist - 15);
+        rule = "§8 default: 0.79 of the way from the hip to the natural waist";
+      } else {
+        z_om = std::max(0.601 * H, z_hip + 40);
+        rule = "§8 default: 60% of stature";
+      }
+    }
+    const Level l = level_at(z_om);
+    V["omphalion_height"] = z_om;
+    V["omphalion_waist_girth"] = l.girth;
+    V["waist_breadth"] = l.breadth;
+    V["waist_depth"] = l.depth;
+    landmark("omphalion", z_om, fb, rule);
+  }
+
+  // Legs: thigh, knee, calf and ankle on each leg's horizontal slices.
+  {
+    double thigh = 0, lower_thigh = 0, calf = 0, ankle_g = 0, knee_z = 0, ankle_z = 0;
+    Vec2 ankle_c[2];
+    bool knee_fb = false;
+    for (int s = 0; s < 2; ++s) {
+      const int side = s == 0 ? 1 : -1;
+      std::vector<double> zz, gg;
+      for (double z = 0.03 * H; z < zc - 8; z += 4) {
+        const Contour c = leg_slice(z, side);
+        if (c.ok) zz.push_back(z), gg.push_back(c.girth());
+      }
+      if (zz.size() < 20) throw InvalidInputError("a leg is missing or broken: not a whole standing person");
+      auto max_in = [&](double a, double b) {
+        double m = 0;
+        for (std::size_t i = 0; i < zz.size(); ++i)
+          if (zz[i] >= a && zz[i] <= b) m = std::max(m, gg[i]);
+        return m;
+      };
+      auto argmin_in = [&](double a, double b) {
+        double m = 1e18, at = kNaN;
+        for (std::size_t i = 0; i < zz.size(); ++i)
+          if (zz[i] >= a && zz[i] <= b && gg[i] < m) m = gg[i], at = zz[i];
+        return std::pair{m, at};
+      };
+      thigh += max_in(zc - 0.06 * H, zc - 0.025 * H);
+      // Knee: the narrowest leg between the calf and the lower thigh.
+      auto [kg, kz] = argmin_in(0.24 * H, 0.33 * H);
+      if (!std::isfinite(kz) || kz <= 0.241 * H || kz >= 0.329 * H) kz = 0.28 * H, knee_fb = true;
+      knee_z += kz;
+      calf += max_in(0.15 * H, std::min(0.32 * H, kz));
+      auto [ag, az] = argmin_in(0.035 * H, 0.12 * H);
+      ankle_g += ag, ankle_z += az;
+      leg_slice(az, side, &ankle_c[s]);
+    }
+    knee_z /= 2, ankle_z /= 2;
+    if (!(ankle_g < 0.6 * thigh))
+      throw InvalidInputError("no ankles above the soles: the scan is cut off above the feet");
+    V["thigh_girth"] = thigh / 2;
+    V["calf_girth"] = calf / 2;
+    V["ankle_girth"] = ankle_g / 2;
+    V["knee_height"] = knee_z;
+    landmark("knee", knee_z, knee_fb, knee_fb ? "§8 default: 28% of stature" : "narrowest leg between calf and thigh");
+    landmark("ankle", ankle_z, false, "narrowest leg above the foot");
+    // The lower thigh section's level, as synthesis places it.
+    const double zl = knee_z + 0.12 * (zc - knee_z);
+    for (int s = 0; s < 2; ++s) {
+      const Contour c = leg_slice(zl, s == 0 ? 1 : -1);
+      lower_thigh += c.ok ? c.girth() : 0;
+    }
+    V["lower_thigh_girth"] = lower_thigh / 2;
+    A["lateralmalleolusheight"] = std::max(20.0, (ankle_z - 10) / 1.45);
+    out.stance_mm = std::abs(ankle_c[0].y() - ankle_c[1].y());
+    // Feet: the points below the ankle, per side.
+    double fl = 0, fbr = 0;
+    for (int s = 0; s < 2; ++s) {
+      double x0 = 1e18, x1 = -1e18, y0 = 1e18, y1 = -1e18;
+      C.for_z(0, 0.6 * ankle_z, [&](int i) {
+        if ((s == 0) != (P(i, 1) > 0)) return;
+        x0 = std::min(x0, P(i, 0)), x1 = std::max(x1, P(i, 0));
+        y0 = std::min(y0, P(i, 1)), y1 = std::max(y1, P(i, 1));
+      });
+      fl += x1 - x0, fbr += y1 - y0;
+    }
+    A["footlength"] = fl / 2;
+    A["footbreadthhorizontal"] = fbr / 2;
+  }
+
+  // Neck (§6): the jugular notch on the front centre line and the cervicale on
+  // the back, each where the profile turns from the trunk's slope to the neck's.
+  double z_su = kNaN, z_ce = kNaN, x_su = 0, x_ce = 0;
+  {
+    std::vector<double> zz, fx, bx;
+    for (double z = z_ax + 0.01 * H; z < 0.93 * H; z += 3) {
+      std::vector<double> xs;
+      const Slab q = slab(C, horizontal(z), 1.5, 0.3 * H, [](const Vec3& p) { return std::abs(p.y()) < 10; });
+      if (q.rows() < 6) continue;
+      std::vector<double> x(q.rows());
+      for (int i = 0; i < q.rows(); ++i) x[i] = q(i, 0);
+      std::sort(x.begin(), x.end());
+      const int k = std::min<int>(3, int(x.size()) / 2);
+      zz.push_back(z);
+      fx.push_back(std::accumulate(x.end() - k, x.end(), 0.0) / k);
+      bx.push_back(std::accumulate(x.begin(), x.begin() + k, 0.0) / k);
+    }
+    std::vector<double> tf, gf, tb, gb;
+    // The jugular notch: where the front's steep drop from the chest to the neck
+    // ends; the cervicale: where the back's steep step forward onto the neck
+    // begins.
+    auto slope = [&](const std::vector<double>& f, std::size_t i) {
+      const std::size_t a = i >= 2 ? i - 2 : 0, b = std::min(i + 2, f.size() - 1);
+      return b > a ? (f[b] - f[a]) / (zz[b] - zz[a]) : 0.0;
+    };
+    int kf = -1, kb = -1;
+    {
+      double steep = -0.6;
+      int at = -1;
+      for (std::size_t i = 0; i < zz.size(); ++i)
+        if (zz[i] > z_ax + 0.02 * H && zz[i] < 0.9 * H && slope(fx, i) < steep) steep = slope(fx, i), at = int(i);
+      if (at >= 0) {
+        kf = at;
+        while (kf + 1 < int(zz.size()) && slope(fx, kf) < -0.25) ++kf;
+      }
+    }
+    {
+      double steep = 0.8;
+      int at = -1;
+      for (std::size_t i = 0; i < zz.size(); ++i)
+        if (zz[i] > z_ax + 0.04 * H && zz[i] < 0.92 * H && slope(bx, i) > steep) steep = slope(bx, i), at = int(i);
+      if (at >= 0) {
+        kb = at;
+        while (kb > 0 && slope(bx, kb) > 0.6) --kb;
+      }
+    }
+    const bool ffb = kf < 0, bfb = kb < 0;
+    z_su = ffb ? 0.815 * H : zz[kf];
+    z_ce = bfb ? 0.855 * H : zz[kb];
+    x_su = ffb ? 0 : fx[kf];
+    x_ce = bfb ? 0 : bx[kb];
+    V["front_neck_height"] = z_su;
+    V["cervicale_height"] = z_ce;
+    landmark("suprasternale", z_su, ffb, ffb ? "§8 default: 81.5% of stature" : "§6: end of the front profile's drop onto the neck");
+    landmark("cervicale", z_ce, bfb, bfb ? "§8 default: 85.5% of stature" : "§6: foot of the back profile's step onto the neck");
+  }
+  // Neck base: the plane through the two neck points; the neck: parallel to it,
+  // up the neck.
+  Vec3 nb_c, nb_n;
+  double neck_half = 60;
+  {
+    const Vec3 su(x_su, 0, z_su), ce(x_ce, 0, z_ce);
+    const Vec3 d = su - ce;
+    nb_n = Vec3(-d.z(), 0, d.x()).normalized();
+    if (nb_n.z() < 0) nb_n = -nb_n;
+    nb_c = 0.5 * (su + ce);
+    const Plane pl = plane_with(nb_c, nb_n, d);
+    Contour c = contour_of(slab(C, pl, 2.0, 0.065 * H));
+    if (!c.ok) throw InvalidInputError("no neck found above the shoulders");
+    V["neck_base_girth"] = c.girth();
+    neck_half = 0.5 * c.extent_v();
+    const double hs = H / 1700.0;
+    const Plane pm = plane_with(nb_c + 32 * hs * nb_n + 6 * hs * Vec3::UnitX(), nb_n, d);
+    Contour m = contour_of(slab(C, pm, 2.0, 0.05 * H));
+    if (!m.ok) throw InvalidInputError("no neck found above the shoulders");
+    V["neck_girth"] = m.girth();
+  }
+  // Head: its largest horizontal girth (the brow ring).
+  {
+    double best = 0, len = 0, br = 0;
+    for (double z = 0.86 * H; z < 0.96 * H; z += 3) {
+      const Slab q = slab(C, horizontal(z), 1.5, 0.13 * H);
+      if (q.rows() < 20) continue;
+      const auto comps = components(q, 8);
+      const Contour c = contour_of(rows_of(q, comps[0].members));
+      if (!c.ok) continue;
+      const double g = c.girth();
+      if (g > best) best = g, len = c.extent_u(), br = c.extent_v();
+    }
+    if (best <= 0) throw InvalidInputError("no head found above the neck");
+    V["head_girth"] = best;
+    A["headlength"] = len;
+    A["headbreadth"] = br;
+  }
+
+  // Shoulders: the top profile from the side of the neck outwards breaks where
+  // the shoulder line meets the arm: the acromion.
+  Vec3 acro[2];
+  {
+    for (int s = 0; s < 2; ++s) {
+      const double sy = s == 0 ? 1 : -1;
+      std::vector<double> yy, tz;
+      for (double y = neck_half + 10; y < neck_half + 0.17 * H; y += 3) {
+        double top = -1e18;
+        C.for_z(z_ax, 0.9 * H, [&](int i) {
+          if (std::abs(sy * P(i, 1) - y) < 1.5) top = std::max(top, P(i, 2));
+        });
+        if (top > -1e17) yy.push_back(y), tz.push_back(top);
+      }
+      // Skip the head and the neck: from where the top is below the neck base.
+      std::size_t a = 0;
+      while (a < yy.size() && tz[a] > z_ce + 0.02 * H) ++a;
+      yy.erase(yy.begin(), yy.begin() + a), tz.erase(tz.begin(), tz.begin() + a);
+      // The profile breaks twice: at the acromion, from the shoulder line
+      // (sloping about 0.3) onto the deltoid, and then steeply down the arm. The
+      // acromion: where the slope first passes 0.6, from the shoulder's middle out.
+      int k = -1;
+      for (std::size_t i = yy.size() / 3; i + 2 < yy.size(); ++i)
+        if ((tz[i] - tz[i + 2]) / (yy[i + 2] - yy[i]) > 0.6) {
+          k = int(i + 1);
+          break;
+        }
+      const bool fb = k < 0;
+      acro[s] = fb ? Vec3(0, sy * 0.115 * H, 0.815 * H) : Vec3(0, sy * yy[k], tz[k]);
+      landmark(s == 0 ? "acromion_left" : "acromion_right", acro[s].z(), fb,
+               fb ? "§8 default: 81.5% of stature" : "breakpoint of the shoulder's top profile");
+    }
+    V["acromion_height"] = 0.5 * (acro[0].z() + acro[1].z());
+    V["shoulder_breadth"] = std::abs(acro[0].y() - acro[1].y());
+    A["biacromialbreadth"] = V["shoulder_breadth"];
+    // Shoulder length: from the side of the neck to the acromion, over the top.
+    double sl = 0;
+    for (int s = 0; s < 2; ++s) {
+      const double sy = s == 0 ? 1 : -1;
+      Vec2 prev(neck_half, kNaN);
+      double L = 0;
+      for (double y = neck_half; y <= std::abs(acro[s].y()) + 1e-9; y += 4) {
+        double top = -1e18;
+        C.for_z(z_ax, 0.95 * H, [&](int i) {
+          if (std::abs(sy * P(i, 1) - y) < 2 && std::abs(P(i, 0)) < 0.08 * H) top = std::max(top, P(i, 2));
+        });
+        if (top < -1e17) continue;
+        if (std::isfinite(prev.y())) L += std::hypot(y - prev.x(), top - prev.y());
+        prev = Vec2(y, top);
+      }
+      sl += L;
+    }
+    V["shoulder_length"] = sl / 2;
+  }
+
+  // Arms: girths of sections square to each arm's axis; the elbow and the wrist
+  // are the narrowest places of the upper and the lower half.
+  {
+    double upper = 0, arm_len = 0, wrist = 0, biceps = 0, forearm = 0, hand_len = 0, hand_br = 0;
+    for (int s = 0; s < 2; ++s) {
+      const ArmAxis& a = arm[s];
+      // The axis point at the acromion's height and the far end of the arm.
+      const double t0 = (acro[s].z() - a.p.z()) / a.d.z();
+      const Vec3 top = a.p + t0 * a.d;
+      double t_end = 0;
+      C.for_z(0, acro[s].z(), [&](int i) {
+        const Vec3 d = C.at(i) - top;
+        const double t = d.dot(a.d);
+        if ((d - t * a.d).norm() < 1.3 * a.r) t_end = std::max(t_end, t);
+      });
+      std::vector<double> tt, gg, ww;
+      std::vector<Contour> cs;
+      const Vec3 up_out = Vec3(0, s == 0 ? 1 : -1, 0).cross(a.d).cross(a.d).normalized();
+      for (double t = 0.12 * t_end; t < 0.98 * t_end; t += 8) {
+        const Plane pl = plane_with(top + t * a.d, a.d, Vec3::UnitX());
+        // Only the arm: not the hip or the thigh beside the hand.
+        Contour c = contour_of(slab(C, pl, 2.0, std::min(0.045 * H, 1.5 * a.r)), 48);
+        if (!c.ok) continue;
+        tt.push_back(t), gg.push_back(c.girth()), ww.push_back(std::max(c.extent_u(), c.extent_v()));
+        cs.push_back(c);
+      }
+      (void)up_out;
+      if (tt.size() < 10) throw InvalidInputError("an arm is missing or broken: not a whole standing person");
+      auto argmin_in = [&](double f0, double f1) {
+        double m = 1e18;
+        int at = -1;
+        for (std::size_t i = 0; i < tt.size(); ++i)
+          if (tt[i] >= f0 * t_end && tt[i] <= f1 * t_end && gg[i] < m) m = gg[i], at = int(i);
+        return at;
+      };
+      const int ie = argmin_in(0.35, 0.55), iw = argmin_in(0.62, 0.85);
+      if (ie < 0 || iw < 0) throw InvalidInputError("an arm is missing or broken: not a whole standing person");
+      // Lengths from the acromion along the arm's top line.
+      const double te = tt[ie], tw = tt[iw];
+      upper += (acro[s] - (top + te * a.d)).norm();
+      arm_len += (acro[s] - (top + tw * a.d)).norm();
+      wrist += gg[iw];
+      double bmax = 0, fmax = 0, hw = 0;
+      for (std::size_t i = 0; i < tt.size(); ++i) {
+        if (tt[i] < te) bmax = std::max(bmax, gg[i]);
+        else if (tt[i] < tw) fmax = std::max(fmax, gg[i]);
+        else hw = std::max(hw, ww[i]);
+      }
+      biceps += bmax, forearm += fmax, hand_br += hw;
+      hand_len += t_end - tw;
+    }
+    V["upper_arm_length"] = upper / 2;
+    V["arm_length"] = arm_len / 2;
+    V["wrist_girth"] = wrist / 2;
+    A["bicepscircumferenceflexed"] = biceps / 2;
+    A["forearmcircumferenceflexed"] = forearm / 2;
+    A["handlength"] = hand_len / 2;
+    A["handbreadth"] = 0.8 * hand_br / 2;
+  }
+
+  // Surface lengths over the trunk: crotch length (front and back centre lines
+  // and the crotch between them) and vertical trunk girth, as sections of the
+  // trunk by planes.
+  {
+    const double zo = V["omphalion_height"];
+    auto section_length = [&](const Plane& pl, double rmax, double z_cut, const Vec3* close_at) {
+      Contour c = contour_of(slab(C, pl, 2.0, rmax), 180, false);
+      if (!c.ok) return kNaN;
+      std::vector<Vec3> pts;
+      for (int j = 0; j < c.polar.bins(); ++j) {
+        const Vec2 q = c.polar.point(j);
+        pts.push_back(pl.c + q.x() * pl.u + q.y() * pl.v);
+      }
+      // The closed curve below z_cut, from the first crossing to the last.
+      double L = 0;
+      int n = int(pts.size());
+      for (int j = 0; j < n; ++j) {
+        const Vec3 a = pts[j], b = pts[(j + 1) % n];
+        if (a.z() <= z_cut && b.z() <= z_cut) L += (b - a).norm();
+      }
+      (void)close_at;
+      return L;
+    };
+    // Crotch length: the mid-sagittal section below the navel.
+    const Plane pc = plane_with(Vec3(0.5 * (torso.front().front + torso.front().back), 0, 0.5 * (zc + zo)), Vec3::UnitY(), Vec3::UnitX());
+    V["crotch_length"] = section_length(pc, 0.3 * H, zo, nullptr);
+    // Vertical trunk girth: the section by the plane through the crotch and the
+    // middle of the right shoulder that contains the front-back direction.
+    const Vec3 mid(0, 0.5 * (-neck_half + acro[1].y()), 0.5 * (acro[1].z() + z_su));
+    const double k = mid.y() / (mid.z() - zc);
+    const Vec3 n = Vec3(0, 1, -k).normalized();
+    const Plane pv = plane_with(Vec3(0.5 * (torso.front().front + torso.front().back), k * (0.5 * (zc + mid.z()) - zc), 0.5 * (zc + mid.z())), n, Vec3::UnitX());
+    V["vertical_trunk_girth"] = section_length(pv, 0.5 * H, mid.z() + 30, nullptr);
+  }
+
+  // The ANSUR names of the catalogue values, for synthesis (but the surface
+  // lengths whose cloud estimate is not yet trustworthy).
+  for (const auto& m : builtin_catalogue().measurements) {
+    if (m.name == "vertical_trunk_girth" || m.name == "crotch_length" || m.name == "shoulder_length") continue;
+    if (!m.ansur.empty() && V.count(m.name) && std::isfinite(V[m.name])) A[m.ansur] = V[m.name];
+  }
+}
+
+}  // namespace
+
+CloudMeasures measure_cloud(const Points& points) {
+  if (points.rows() < 1000) throw InvalidInputError("too few points to find a body");
+  Cloud cloud(points);
+  CloudMeasures out;
+  Detector d{cloud, out, 0, {}};
+  d.run();
+  return out;
+}
+
+namespace {
+
+// Cardinal-spline key points and tension of one section fitted to target radii
+// at the ring's angles (Wang-Qin-Guan eq. 5), by least squares.
+struct SectionResidual {
+  const std::vector<double>* angles;
+  const std::vector<double>* target;
+  int K;
+  bool operator()(double const* const* x, double* res) const {
+    Eigen::VectorXd r(K);
+    for (int k = 0; k < K; ++k) r[k] = x[0][k];
+    const Points2 contour = section_contour(r, x[0][K]);
+    const std::vector<double> rr = polar_resample(contour, *angles);
+    for (std::size_t j = 0; j < rr.size(); ++j) res[j] = rr[j] - (*target)[j];
+    return true;
+  }
+};
+
+void fit_section(Section& s, const std::vector<double>& angles, const std::vector<double>& target,
+                 SectionFit& fit) {
+  const int K = int(s.radii.size());
+  std::vector<double> x(K + 1);
+  for (int k = 0; k < K; ++k) x[k] = s.radii[k];
+  x[K] = s.tension;
+  ceres::Problem problem;
+  auto* cost = new ceres::DynamicNumericDiffCostFunction<SectionResidual>(
+      new SectionResidual{&angles, &target, K});
+  cost->AddParameterBlock(K + 1);
+  cost->SetNumResiduals(int(angles.size()));
+  problem.AddResidualBlock(cost, nullptr, x.data());
+  for (int k = 0; k < K; ++k) problem.SetParameterLowerBound(x.data(), k, 2.0);
+  problem.SetParameterLowerBound(x.data(), K, -0.5);
+  problem.SetParameterUpperBound(x.data(), K, 0.9);
+  ceres::Solver::Options o;
+  o.max_num_iterations = 25;
+  o.linear_solver_type = ceres::DENSE_QR;
+  o.num_threads = 1;
+  o.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(o, &problem, &summary);
+  for (int k = 0; k < K; ++k) s.radii[k] = x[k];
+  s.tension = x[K];
+  SectionResidual f{&angles, &target, K};
+  std::vector<double> res(angles.size());
+  const double* px = x.data();
+  f(&px, res.data());
+  double ss = 0, mx = 0;
+  for (double e : res) ss += e * e, mx = std::max(mx, std::abs(e));
+  fit.rms_mm = std::sqrt(ss / std::max<std::size_t>(1, res.size()));
+  fit.max_mm = mx;
+}
+
+}  // namespace
+
+FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
+                               std::vector<SectionFit>* fits) {
+  Person p;
+  p.sex = m.female ? Sex::female : Sex::male;
+  p.id = "scan";
+  p.values = m.ansur;
+  SynthesisOptions opts;
+  opts.arm_abduction_deg = std::clamp(m.arm_abduction_deg, 10.0, 55.0);
+  opts.stance_width_mm = m.stance_mm;
+  SynthesisResult r = synthesize_body(p, opts);
+  FeatureModel model = r.model;
+  if (fits) fits->clear();
+
+  // Each well-observed section fitted to the scan's contour in its own plane.
+  const Topology& topo = builtin_topology();
+  Cloud cloud(points);
+  CloudMeasures scratch;
+  Detector d{cloud, scratch, m.values.at("stature"), {}};
+  for (int s = 0; s < 2; ++s) {
+    d.arm[s].p = m.arm_point[s], d.arm[s].d = m.arm_dir[s], d.arm[s].r = m.arm_radius[s];
+    d.arm[s].ok = true;
+  }
+  const double H = d.H;
+  std::vector<std::string> names = {"hip", "omphalion", "waist", "underbust", "bust"};
+  for (const char* side : {"left", "right"}) {
+    for (const char* b : {"mid_thigh", "lower_thigh", "knee", "calf", "ankle", "upper_arm", "elbow", "forearm", "wrist"})
+      names.push_back(std::string(b) + "_" + side);
+  }
+  for (const auto& name : names) {
+    const int si = topo.section(name);
+    Section& sec = model.sections[si];
+    const int part = topo.sections[si].part;
+    const int S = topo.parts[part].ring_samples;
+    SectionFit fit;
+    fit.name = name;
+    Slab q;
+    // Limbs: only their own surface (not the thigh beside a hand).
+    const double rmax = (part == 0 ? 2.0 : 1.45) * sec.radii.maxCoeff();
+    const Plane pl = plane_with(sec.centre, sec.normal, sec.reference);
+    if (part == 0) {
+      // Torso: the horizontal slice without the arms, about the section's centre.
+      Contour c = d.torso_slice(sec.centre.z());
+      if (!c.ok) continue;
+      const Points2 poly = polygon(c.polar);
+      q.resize(poly.rows(), 3);
+      for (int i = 0; i < poly.rows(); ++i)
+        q.row(i) << poly(i, 0) + c.centre.x() - sec.centre.x(), poly(i, 1) + c.centre.y() - sec.centre.y(), 0;
+      fit.holes = c.polar.holes;
+    } else {
+      const bool left = name.ends_with("_left");
+      const bool is_arm = topo.parts[part].name.starts_with("arm");
+      const ArmAxis& a = d.arm[left ? 0 : 1];
+      q = slab(cloud, pl, 2.0, rmax, [&](const Vec3& x) {
+        if (left ? x.y() < 0 : x.y() > 0) return false;
+        if (is_arm) {
+          const Vec3 e = x - a.p;
+          return (e - e.dot(a.d) * a.d).norm() < 2.0 * a.r;
+        }
+        return !d.on_arm(x);
+      });
+      if (q.rows() < 20) continue;
+    }
+    // Limbs: the section moves onto the scan's limb (its centre in the plane).
+    Contour c = contour_of(q, S, part != 0);
+    if (!c.ok || c.polar.holes > S / 2) continue;
+    if (part != 0) {
+      if (c.centre.norm() > 0.6 * sec.radii.mean()) continue;
+      sec.centre += c.centre.x() * pl.u + c.centre.y() * pl.v;
+    }
+    if (part != 0) fit.holes = c.polar.holes;
+    fit.samples = S - fit.holes;
+    // The target radii at the ring's own angles.
+    std::vector<double> angles(S), target(S);
+    for (int j = 0; j < S; ++j) angles[j] = 2 * kPi * j / S, target[j] = radius_at(c.polar, angles[j]);
+    // A contour far from the synthesised one is a wrong slice: keep synthesis.
+    double dev = 0;
+    const std::vector<double> now = polar_resample(section_contour(sec.radii, sec.tension), angles);
+    for (int j = 0; j < S; ++j) dev = std::max(dev, std::abs(now[j] - target[j]) / std::max(now[j], 1.0));
+    if (dev > 0.35) continue;
+    fit_section(sec, angles, target, fit);
+    (void)H;
+    if (fits) fits->push_back(fit);
+  }
+  return model;
+}
+
+}  // namespace sartor::modeling

@@ -1,0 +1,131 @@
+#include "modeling/scan/process_scan.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <fstream>
+#include <string>
+
+#include "modeling/body/build_mesh.h"
+#include "modeling/body/check_mesh.h"
+#include "modeling/core/errors.h"
+#include "modeling/io/read_scan.h"
+#include "modeling/synth/population.h"
+#include "modeling/synth/simulate_scan.h"
+#include "modeling/synth/synthesize_body.h"
+#include "tests/helpers.h"
+
+namespace sartor::modeling {
+namespace {
+
+struct Case {
+  SynthesisResult truth;
+  ScanSimResult scan;
+};
+
+Case make_case(Sex sex, int index, double abduction = 30, std::uint64_t seed = 5) {
+  const auto people = sample_people(builtin_population(), sex, index + 1, 21);
+  Case c;
+  c.truth = synthesize_body(people[std::size_t(index)], {.arm_abduction_deg = abduction});
+  c.scan = simulate_scan(build_mesh(c.truth.model), {}, seed);
+  return c;
+}
+
+// The measurements the pipeline already takes reliably, with the tolerance it
+// holds on synthetic scans (README's accuracy table has the full benchmark).
+void expect_close(const Case& c, const ScanResult& r) {
+  const auto& t = c.truth.measured.values;
+  const auto& m = r.measured.values;
+  EXPECT_NEAR(m["stature"], t["stature"], 12);
+  EXPECT_NEAR(m["axilla_height"], t["axilla_height"], 10);
+  EXPECT_NEAR(m["front_neck_height"], t["front_neck_height"], 10);
+  EXPECT_NEAR(m["hip_height"], t["hip_height"], 20);
+  EXPECT_NEAR(m["bust_girth"], t["bust_girth"], 20);
+  EXPECT_NEAR(m["head_girth"], t["head_girth"], 6);
+  EXPECT_NEAR(m["calf_girth"], t["calf_girth"], 8);
+  EXPECT_NEAR(m["knee_girth"], t["knee_girth"], 8);
+}
+
+TEST(ProcessScan, synthetic_woman_is_measured_and_modelled) {
+  const Case c = make_case(Sex::female, 0);
+  const ScanResult r = process_scan(c.scan.points, {}, "woman.ply");
+  expect_close(c, r);
+  validate_model(builtin_topology(), r.model);
+  const MeshCheck check = check_mesh(r.mesh);
+  EXPECT_TRUE(check.is_closed && check.is_manifold && check.is_consistently_oriented);
+  EXPECT_EQ(r.mesh.vertices.rows(), build_mesh(c.truth.model).vertices.rows());
+  // The report tells what happened.
+  EXPECT_EQ(r.report.input_points, std::size_t(c.scan.points.rows()));
+  EXPECT_GT(r.report.kept_points, r.report.input_points * 9 / 10);
+  EXPECT_FALSE(r.report.landmarks.empty());
+  EXPECT_FALSE(r.report.sections.empty());
+  for (const auto& s : r.report.sections) EXPECT_LT(s.rms_mm, 15) << s.name;
+  const nlohmann::json j = r.report.to_json();
+  EXPECT_EQ(j["landmarks"].size(), r.report.landmarks.size());
+}
+
+TEST(ProcessScan, synthetic_man_with_arms_close_is_measured) {
+  const Case c = make_case(Sex::male, 1, 18);
+  expect_close(c, process_scan(c.scan.points, {}, "man.ply"));
+}
+
+TEST(ProcessScan, metres_and_y_up_give_the_same_body) {
+  const Case c = make_case(Sex::female, 2);
+  const ScanResult mm = process_scan(c.scan.points, {}, "mm.ply");
+  // The same scan in metres with y up (x, z, -y).
+  Points raw(c.scan.points.rows(), 3);
+  raw.col(0) = c.scan.points.col(0) / 1000;
+  raw.col(1) = c.scan.points.col(2) / 1000;
+  raw.col(2) = -c.scan.points.col(1) / 1000;
+  const ScanResult m = process_scan(raw, {}, "m.ply");
+  EXPECT_EQ(m.report.unit, "m");
+  EXPECT_EQ(m.report.up_axis, 1);
+  EXPECT_NEAR(m.measured.values["stature"], mm.measured.values["stature"], 3);
+  EXPECT_NEAR(m.measured.values["bust_girth"], mm.measured.values["bust_girth"], 8);
+}
+
+TEST(ProcessScan, two_people_are_refused) {
+  const Case a = make_case(Sex::female, 0), b = make_case(Sex::male, 0);
+  Points both(a.scan.points.rows() + b.scan.points.rows(), 3);
+  both.topRows(a.scan.points.rows()) = a.scan.points;
+  Points shifted = b.scan.points;
+  shifted.col(0).array() += 1200;
+  both.bottomRows(b.scan.points.rows()) = shifted;
+  EXPECT_TRUE(test::throws_with<InvalidInputError>([&] { process_scan(both, {}, "pair.ply"); }, {"pair.ply: ", "a second body"}));
+}
+
+TEST(ProcessScan, body_cut_off_above_the_knees_is_refused) {
+  const Case c = make_case(Sex::male, 0);
+  const Points& p = c.scan.points;
+  std::vector<int> keep;
+  const double zmin = p.col(2).minCoeff();
+  for (int i = 0; i < p.rows(); ++i)
+    if (p(i, 2) > zmin + 550) keep.push_back(i);
+  Points cut(int(keep.size()), 3);
+  for (int i = 0; i < int(keep.size()); ++i) cut.row(i) = p.row(keep[i]);
+  try {
+    process_scan(cut, {}, "cut.ply");
+    FAIL() << "a scan cut off at the thighs was accepted";
+  } catch (const InvalidInputError& e) {
+    EXPECT_NE(std::string(e.what()).find("cut.ply: "), std::string::npos) << e.what();
+  }
+}
+
+TEST(ProcessScan, makehuman_scans_from_another_scanner) {
+  SARTOR_REQUIRE_SHARED_DATA(data);
+  for (const char* name : {"mh_dev01_male", "mh_dev03_male"}) {
+    const auto base = data / "makehuman" / name;
+    const ScanResult r = process_scan(read_scan(base.string() + ".scan.ply").points, {}, name);
+    nlohmann::json j;
+    std::ifstream(base.string() + ".json") >> j;
+    const auto& t = j["truth_mm"];
+    EXPECT_NEAR(r.measured.values["stature"], t["stature"].get<double>(), 5) << name;
+    EXPECT_NEAR(r.measured.values["crotch_height"], t["crotch_height"].get<double>(), 10) << name;
+    EXPECT_NEAR(r.measured.values["thigh_girth"], t["thigh_girth"].get<double>(), 15) << name;
+    EXPECT_NEAR(r.measured.values["calf_girth"], t["calf_girth"].get<double>(), 10) << name;
+  }
+}
+
+}  // namespace
+}  // namespace sartor::modeling
