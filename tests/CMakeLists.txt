@@ -50,13 +50,14 @@ sartor_test(cli_test cli/cli_test.cpp)
 sartor_test(measure_cli_test cli/measure_test.cpp)
 
 if(SARTOR_BUILD_BENCHMARKS)
-  foreach(b bench_synth bench_scan_prep)
+  foreach(b bench_synth bench_scan_prep bench_scan)
     add_executable(${b} bench/${b}.cpp)
     target_compile_options(${b} PRIVATE ${SARTOR_WARNINGS})
     target_link_libraries(${b} PRIVATE sartor_modeling sartor_db sartor_surrogate fmt::fmt
       nlohmann_json::nlohmann_json Threads::Threads)
     target_compile_definitions(${b} PRIVATE SARTOR_SHARED_DATA="${SARTOR_SHARED_DATA}")
   endforeach()
+  target_compile_definitions(bench_scan PRIVATE SARTOR_BENCH_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/bench")
 endif()
 
 # Install this build into a temporary prefix and build and run a consumer project

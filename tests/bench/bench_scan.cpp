@@ -1,0 +1,838 @@
+// The scan pipeline's benchmark: accuracy, speed and robustness of process_scan.
+//
+//   (a) accuracy on synthetic people: N bodies drawn from the ANSUR II summary
+//       (women and men alternating), synthesised, scanned with the simulated
+//       scanner's defaults (~400,000 points, random yaw and offset) and run
+//       through process_scan; per catalogue measurement the mean error, MAE and
+//       the 95% confidence interval of the mean error against the synthesis truth
+//       (measure() of the synthesised model). ISO 20685-1 asks that the interval
+//       lie inside the measurement's allowance; the table says which do.
+//   (b) the MakeHuman scans of ../shared/data (another scanner, realistic bodies)
+//       against their files' truth_mm, body by body, with the MAE.
+//   (c) timing: median and p95 wall time of process_scan on a 400,000-point scan,
+//       pinned to one core, and the peak memory (ru_maxrss) of a fresh process
+//       that reads the scan and runs the pipeline; beside it, with --open3d, the
+//       Open3D baseline (statistical outlier removal + Poisson reconstruction,
+//       tests/bench/open3d_baseline.py) on the same PLY, and the ratio.
+//   (d) robustness sweeps (--sweeps): yaw 0-350 in 10 degree steps, arm
+//       abduction 15-50 degrees, statures 1.45-2.05 m, slimmest to heaviest people
+//       of the population, range noise 0-2 mm, stray points up to 1%, holes up to
+//       10% of the surface; per condition the failures and the worst errors.
+//
+// While process_scan cannot finish, every run counts as a failure and the bench
+// prints why; the timing then is the time to that failure, marked as such.
+//
+//   build/tests/bench_scan [--bodies 100] [--seed 1] [--jobs 1] [--out out/bench_scan]
+//                          [--sweeps all|yaw,abduction,stature,build,noise,strays,holes]
+//                          [--sweep-bodies 3] [--timing-runs 11] [--open3d]
+//                          [--open3d-runs 3] [--python /usr/bin/python3]
+//                          [--skip-accuracy] [--skip-makehuman] [--skip-timing]
+//
+// Results go to stdout as tables and to OUT/bench_scan.json; the timing scan is
+// OUT/timing_scan_400k.ply.
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include <sched.h>
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
+#include <exception>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <random>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "modeling/body/build_mesh.h"
+#include "modeling/body/measure.h"
+#include "modeling/core/catalogue.h"
+#include "modeling/io/mesh_io.h"
+#include "modeling/io/read_scan.h"
+#include "modeling/scan/process_scan.h"
+#include "modeling/synth/population.h"
+#include "modeling/synth/simulate_scan.h"
+#include "modeling/synth/synthesize_body.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+using namespace sartor::modeling;
+
+// ---- options -------------------------------------------------------------------
+
+struct Args {
+  int bodies = 100;              // (a) synthetic bodies
+  std::uint64_t seed = 1;        // seeds every draw
+  unsigned jobs = 1;             // bodies processed at once in (a) and (d)
+  fs::path out = "out/bench_scan";
+  std::set<std::string> sweeps;  // (d) conditions to run
+  int sweep_bodies = 3;          // people per sweep condition
+  int timing_runs = 11;          // (c) timed runs after a warm-up
+  bool open3d = false;           // (c) run the Open3D baseline
+  int open3d_runs = 3;
+  std::string python = "/usr/bin/python3";  // Debian's, where python3-open3d installs
+  bool accuracy = true, makehuman = true, timing = true;
+  fs::path makehuman_dir = fs::path(SARTOR_SHARED_DATA) / "makehuman";
+};
+
+const std::vector<std::string> kSweeps{"yaw", "abduction", "stature", "build", "noise", "strays", "holes"};
+
+[[noreturn]] void usage(const std::string& why) {
+  std::fprintf(stderr, "bench_scan: %s\n(see the comment at the top of tests/bench/bench_scan.cpp)\n",
+               why.c_str());
+  std::exit(2);
+}
+
+Args parse_args(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string k = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) usage(k + " needs a value");
+      return argv[++i];
+    };
+    if (k == "--bodies") a.bodies = std::stoi(value());
+    else if (k == "--seed") a.seed = std::stoull(value());
+    else if (k == "--jobs") a.jobs = static_cast<unsigned>(std::max(1, std::stoi(value())));
+    else if (k == "--out") a.out = value();
+    else if (k == "--sweep-bodies") a.sweep_bodies = std::max(1, std::stoi(value()));
+    else if (k == "--timing-runs") a.timing_runs = std::max(1, std::stoi(value()));
+    else if (k == "--open3d") a.open3d = true;
+    else if (k == "--open3d-runs") a.open3d_runs = std::max(1, std::stoi(value()));
+    else if (k == "--python") a.python = value();
+    else if (k == "--makehuman") a.makehuman_dir = value();
+    else if (k == "--skip-accuracy") a.accuracy = false;
+    else if (k == "--skip-makehuman") a.makehuman = false;
+    else if (k == "--skip-timing") a.timing = false;
+    else if (k == "--sweeps") {
+      std::stringstream list(value());
+      for (std::string s; std::getline(list, s, ',');) {
+        if (s == "all") a.sweeps.insert(kSweeps.begin(), kSweeps.end());
+        else if (std::find(kSweeps.begin(), kSweeps.end(), s) != kSweeps.end()) a.sweeps.insert(s);
+        else usage("unknown sweep '" + s + "'");
+      }
+    } else {
+      usage("unknown option " + k);
+    }
+  }
+  if (a.bodies < 0) usage("--bodies must be >= 0");
+  return a;
+}
+
+// ---- small statistics ----------------------------------------------------------
+
+double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const double at = q * double(v.size() - 1);
+  const auto lo = static_cast<std::size_t>(std::floor(at));
+  const auto hi = std::min(v.size() - 1, lo + 1);
+  return v[lo] + (at - double(lo)) * (v[hi] - v[lo]);
+}
+
+// Student's t, 97.5% quantile, by the Cornish-Fisher expansion about the normal
+// quantile (within 0.5% of the table for 3 or more degrees of freedom).
+double t975(int dof) {
+  if (dof < 1) return NAN;
+  if (dof == 1) return 12.706;
+  if (dof == 2) return 4.303;
+  const double z = 1.959964, v = dof;
+  const double z3 = z * z * z, z5 = z3 * z * z, z7 = z5 * z * z;
+  return z + (z3 + z) / (4 * v) + (5 * z5 + 16 * z3 + 3 * z) / (96 * v * v) +
+         (3 * z7 + 19 * z5 + 17 * z3 - 15 * z) / (384 * v * v * v);
+}
+
+struct ErrorStats {
+  int n = 0;
+  double mean = NAN, sd = NAN, mae = NAN, max_abs = NAN, ci_lo = NAN, ci_hi = NAN;
+  bool inside = false;      // the 95% CI of the mean error lies inside +-allowance
+  bool mae_inside = false;  // MAE <= allowance
+};
+
+ErrorStats error_stats(const std::vector<double>& e, double allowance) {
+  ErrorStats s;
+  s.n = static_cast<int>(e.size());
+  if (e.empty()) return s;
+  double sum = 0, abs_sum = 0, max_abs = 0;
+  for (double x : e) sum += x, abs_sum += std::abs(x), max_abs = std::max(max_abs, std::abs(x));
+  s.mean = sum / s.n;
+  s.mae = abs_sum / s.n;
+  s.max_abs = max_abs;
+  if (s.n >= 2) {
+    double ss = 0;
+    for (double x : e) ss += (x - s.mean) * (x - s.mean);
+    s.sd = std::sqrt(ss / (s.n - 1));
+    const double half = t975(s.n - 1) * s.sd / std::sqrt(double(s.n));
+    s.ci_lo = s.mean - half;
+    s.ci_hi = s.mean + half;
+  } else {
+    s.ci_lo = s.ci_hi = s.mean;
+  }
+  if (allowance > 0) {
+    s.inside = s.ci_lo >= -allowance && s.ci_hi <= allowance;
+    s.mae_inside = s.mae <= allowance;
+  }
+  return s;
+}
+
+json stats_json(const ErrorStats& s) {
+  auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  return {{"n", s.n},          {"mean_mm", num(s.mean)}, {"sd_mm", num(s.sd)},
+          {"mae_mm", num(s.mae)}, {"max_abs_mm", num(s.max_abs)},
+          {"ci95_mm", {num(s.ci_lo), num(s.ci_hi)}}, {"ci_inside_allowance", s.inside},
+          {"mae_inside_allowance", s.mae_inside}};
+}
+
+// A number for a table, "-" when there is none.
+std::string num(double v) { return std::isfinite(v) ? fmt::format("{:.2f}", v) : "-"; }
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// ---- bodies, scans and runs ----------------------------------------------------------
+
+std::uint64_t mix(std::uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+std::uint64_t derive(std::uint64_t seed, std::uint64_t a, std::uint64_t b = 0) { return mix(mix(mix(seed) ^ a) ^ b); }
+double uniform01(std::uint64_t bits) { return double(bits >> 11) * 0x1.0p-53; }
+
+// A synthesised person and the truth to judge a scan of it by.
+struct Body {
+  std::string id;
+  Person person;
+  double abduction_deg = 30;
+  TriMesh mesh;
+  Measurements truth;  // measure(model) of the synthesised model
+  std::string error;   // synthesis failed: why
+};
+
+Body make_body(const Person& person, double abduction_deg) {
+  Body b;
+  b.id = person.id;
+  b.person = person;
+  b.abduction_deg = abduction_deg;
+  try {
+    const SynthesisResult res = synthesize_body(person, {.arm_abduction_deg = abduction_deg});
+    b.truth = measure(res.model).values;
+    b.mesh = build_mesh(res.model);
+  } catch (const std::exception& e) {
+    b.error = e.what();
+  }
+  return b;
+}
+
+// One scan of one body, with what to do to it.
+struct Case {
+  std::string condition;
+  const Body* body = nullptr;
+  ScanSimOptions scan;
+  std::uint64_t scan_seed = 1;
+  double hole_fraction = 0;  // share of the body's points cut away in round patches
+};
+
+struct Outcome {
+  bool ok = false;
+  std::string error;          // why process_scan (or the set-up) failed
+  std::vector<double> errors; // measured - truth, per catalogue entry (NaN where either is missing)
+  double seconds = 0;         // process_scan's wall time
+  double missed_area = 0;     // scanner's missed share of the surface
+  double holes_cut = 0;       // share of body points cut away
+};
+
+// Removes round patches of the scan (radius 80 mm about random vertices of the
+// body, posed as the scanner posed it) until `fraction` of its body points are
+// gone. Returns the share of body points removed.
+double cut_holes(Points& pts, const ScanSimResult& scan, const TriMesh& mesh, double fraction,
+                 std::uint64_t seed) {
+  if (fraction <= 0) return 0;
+  std::mt19937_64 rng(seed);
+  std::uniform_int_distribution<Eigen::Index> pick(0, mesh.vertices.rows() - 1);
+  const double r2 = 80.0 * 80.0;
+  const double yaw = scan.yaw_deg * M_PI / 180;
+  const Eigen::Matrix3d turn = Eigen::AngleAxisd(yaw, Vec3::UnitZ()).toRotationMatrix();
+  std::vector<char> gone(static_cast<std::size_t>(pts.rows()), 0);
+  std::size_t removed = 0;
+  const auto target = static_cast<std::size_t>(fraction * double(scan.body_points));
+  for (int guard = 0; removed < target && guard < 10'000; ++guard) {
+    const Vec3 c = turn * Vec3(mesh.vertices.row(pick(rng)).transpose()) + scan.offset;
+    for (Eigen::Index i = 0; i < pts.rows(); ++i) {
+      if (gone[std::size_t(i)]) continue;
+      if ((pts.row(i).transpose() - c).squaredNorm() < r2) gone[std::size_t(i)] = 1, ++removed;
+    }
+  }
+  Points kept(pts.rows() - Eigen::Index(removed), 3);
+  Eigen::Index at = 0;
+  for (Eigen::Index i = 0; i < pts.rows(); ++i)
+    if (!gone[std::size_t(i)]) kept.row(at++) = pts.row(i);
+  pts = std::move(kept);
+  return double(removed) / double(std::max<std::size_t>(1, scan.body_points));
+}
+
+// process_scan's message starts with the source; group failures without it.
+std::string reason(const std::string& msg, const std::string& source) {
+  const std::string prefix = source + ": ";
+  return msg.rfind(prefix, 0) == 0 ? msg.substr(prefix.size()) : msg;
+}
+
+Outcome run_case(const Case& c) {
+  Outcome o;
+  const Catalogue& cat = builtin_catalogue();
+  o.errors.assign(cat.size(), NAN);
+  if (!c.body->error.empty()) {
+    o.error = "synthesis failed: " + c.body->error;
+    return o;
+  }
+  try {
+    ScanSimResult scan = simulate_scan(c.body->mesh, c.scan, c.scan_seed);
+    o.missed_area = scan.missed_area_fraction;
+    o.holes_cut = cut_holes(scan.points, scan, c.body->mesh, c.hole_fraction,
+                            derive(c.scan_seed, 77));
+    const auto t0 = std::chrono::steady_clock::now();
+    try {
+      const ScanResult r = process_scan(scan.points, {}, c.body->id);
+      o.seconds = seconds_since(t0);
+      for (std::size_t k = 0; k < cat.size(); ++k) {
+        const double m = k < r.measured.values.values.size() ? r.measured.values.values[k] : NAN;
+        const double t = c.body->truth.values[k];
+        if (std::isfinite(m) && std::isfinite(t)) o.errors[k] = m - t;
+      }
+      o.ok = true;
+    } catch (const std::exception& e) {
+      o.seconds = seconds_since(t0);
+      o.error = reason(e.what(), c.body->id);
+    }
+  } catch (const std::exception& e) {
+    o.error = std::string("scan simulation failed: ") + e.what();
+  }
+  return o;
+}
+
+// Runs fn(i) for i in [0, n) on `jobs` threads, with a progress line on stderr.
+template <class F>
+void parallel_for(std::size_t n, unsigned jobs, const std::string& label, F&& fn) {
+  std::atomic<std::size_t> next{0}, done{0};
+  std::mutex print;
+  auto worker = [&] {
+    for (std::size_t i; (i = next++) < n;) {
+      fn(i);
+      const std::size_t d = ++done;
+      std::lock_guard lock(print);
+      std::fprintf(stderr, "\r%s %zu/%zu", label.c_str(), d, n);
+      std::fflush(stderr);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (unsigned t = 1; t < std::min<unsigned>(jobs, unsigned(std::max<std::size_t>(1, n))); ++t)
+    pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  std::fprintf(stderr, "\n");
+}
+
+// Failure reasons with their counts, most frequent first.
+std::vector<std::pair<std::string, int>> failure_reasons(const std::vector<Outcome>& outs) {
+  std::map<std::string, int> count;
+  for (const Outcome& o : outs)
+    if (!o.ok) ++count[o.error];
+  std::vector<std::pair<std::string, int>> v(count.begin(), count.end());
+  std::sort(v.begin(), v.end(), [](auto& a, auto& b) { return a.second > b.second; });
+  return v;
+}
+
+json failures_json(const std::vector<Outcome>& outs) {
+  json j = json::array();
+  for (const auto& [why, n] : failure_reasons(outs)) j.push_back({{"reason", why}, {"count", n}});
+  return j;
+}
+
+void print_failures(const std::vector<Outcome>& outs, std::size_t max_lines = 5) {
+  const auto reasons = failure_reasons(outs);
+  std::size_t shown = 0;
+  for (const auto& [why, n] : reasons) {
+    if (shown++ == max_lines) {
+      fmt::print("  ... and {} other reasons\n", reasons.size() - max_lines);
+      break;
+    }
+    fmt::print("  failed {}x: {}\n", n, why);
+  }
+}
+
+// Draws `count` people of alternating sex (women first) from the summary.
+std::vector<Person> draw_people(int count, std::uint64_t seed, const std::string& tag) {
+  const PopulationModel& pop = builtin_population();
+  const auto women = sample_people(pop, Sex::female, (count + 1) / 2, derive(seed, 1));
+  const auto men = sample_people(pop, Sex::male, count / 2, derive(seed, 2));
+  std::vector<Person> people;
+  for (int i = 0; i < count; ++i) {
+    Person p = i % 2 == 0 ? women[std::size_t(i / 2)] : men[std::size_t(i / 2)];
+    p.id = fmt::format("{}-{}-{:04d}", tag, to_string(p.sex), i);
+    people.push_back(std::move(p));
+  }
+  return people;
+}
+
+// ---- (a) accuracy on synthetic people -----------------------------------------------------
+
+json accuracy(const Args& args) {
+  const Catalogue& cat = builtin_catalogue();
+  fmt::print("\n== (a) accuracy: {} synthetic bodies, scanner defaults (~400,000 points) ==\n", args.bodies);
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::vector<Person> people = draw_people(args.bodies, args.seed, "bench");
+  std::vector<Outcome> outs(people.size());
+  parallel_for(people.size(), args.jobs, "accuracy", [&](std::size_t i) {
+    const Body body = make_body(people[i], 15 + 30 * uniform01(derive(args.seed, i, 3)));
+    outs[i] = run_case({.condition = "default", .body = &body, .scan = {}, .scan_seed = derive(args.seed, i, 4)});
+  });
+  int ok = 0;
+  for (const Outcome& o : outs) ok += o.ok;
+  fmt::print("{} of {} bodies measured ({:.0f} s)\n", ok, outs.size(), seconds_since(t0));
+  print_failures(outs);
+
+  json per = json::object();
+  int judged = 0, inside = 0, mae_inside = 0;
+  fmt::print("{:<30} {:>4} {:>8} {:>8} {:>8} {:>19} {:>6}  {}\n", "measurement", "n", "mean", "MAE", "max",
+             "95% CI of mean", "allow", "CI inside");
+  for (std::size_t k = 0; k < cat.size(); ++k) {
+    const MeasurementSpec& spec = cat.measurements[k];
+    std::vector<double> e;
+    for (const Outcome& o : outs)
+      if (o.ok && std::isfinite(o.errors[k])) e.push_back(o.errors[k]);
+    const ErrorStats s = error_stats(e, spec.iso_allowance);
+    if (spec.iso_allowance > 0 && s.n > 0) {
+      ++judged;
+      inside += s.inside;
+      mae_inside += s.mae_inside;
+    }
+    fmt::print("{:<30} {:>4} {:>8} {:>8} {:>8} {:>19} {:>6}  {}\n", spec.name, s.n, num(s.mean), num(s.mae),
+               num(s.max_abs), s.n ? fmt::format("[{:>7.2f}, {:>7.2f}]", s.ci_lo, s.ci_hi) : "-", spec.iso_allowance > 0 ? fmt::format("{:g}", spec.iso_allowance) : "-",
+               s.n == 0 || spec.iso_allowance <= 0 ? "-" : s.inside ? "yes" : "NO");
+    json js = stats_json(s);
+    js["unit"] = spec.unit;
+    js["iso_allowance_mm"] = spec.iso_allowance;
+    per[spec.name] = js;
+  }
+  int with_allowance = 0;
+  for (const MeasurementSpec& spec : cat.measurements) with_allowance += spec.iso_allowance > 0;
+  fmt::print("inside the ISO 20685-1 allowance (95% CI of the mean error): {} of {} measurements "
+             "({} judged; MAE inside: {})\n",
+             inside, with_allowance, judged, mae_inside);
+  return {{"bodies", outs.size()},        {"measured", ok},
+          {"failures", failures_json(outs)}, {"measurements", per},
+          {"with_allowance", with_allowance}, {"judged", judged},
+          {"ci_inside", inside},          {"mae_inside", mae_inside},
+          {"share_inside", with_allowance ? double(inside) / with_allowance : 0.0}};
+}
+
+// ---- (b) the MakeHuman scans ------------------------------------------------------------
+
+json makehuman(const Args& args) {
+  const std::vector<std::string> names{"stature", "crotch_height", "bust_girth", "waist_girth",
+                                       "hip_girth", "thigh_girth", "calf_girth"};
+  fmt::print("\n== (b) MakeHuman scans against truth_mm ==\n");
+  if (!fs::is_directory(args.makehuman_dir)) {
+    fmt::print("({} is absent: skipped)\n", args.makehuman_dir.string());
+    return {{"skipped", "data absent"}};
+  }
+  std::vector<fs::path> scans;
+  for (const auto& entry : fs::directory_iterator(args.makehuman_dir)) {
+    const std::string f = entry.path().filename().string();
+    if (f.size() > 9 && f.compare(f.size() - 9, 9, ".scan.ply") == 0) scans.push_back(entry.path());
+  }
+  std::sort(scans.begin(), scans.end());
+  const Catalogue& cat = builtin_catalogue();
+  std::map<std::string, std::vector<double>> errs;
+  json bodies = json::array();
+  fmt::print("{:<18}", "scan");
+  for (const auto& n : names) fmt::print(" {:>14}", n);
+  fmt::print("\n");
+  for (const fs::path& scan : scans) {
+    const std::string stem = scan.filename().string().substr(0, scan.filename().string().size() - 9);
+    json truth;
+    {
+      std::ifstream in(scan.parent_path() / (stem + ".json"));
+      truth = json::parse(in)["truth_mm"];
+    }
+    json entry = {{"scan", stem}};
+    fmt::print("{:<18}", stem);
+    try {
+      const ScanResult r = process_scan(read_scan(scan).points, {}, scan.filename().string());
+      for (const auto& n : names) {
+        const double ours = r.measured.values[n], t = truth.value(n, NAN);
+        const double e = ours - t;
+        if (std::isfinite(e)) errs[n].push_back(e);
+        entry["measured_mm"][n] = std::isfinite(ours) ? json(ours) : json(nullptr);
+        entry["error_mm"][n] = std::isfinite(e) ? json(e) : json(nullptr);
+        fmt::print(" {:>14}", std::isfinite(e) ? fmt::format("{:+.1f}", e) : "-");
+      }
+      fmt::print("\n");
+    } catch (const std::exception& e) {
+      entry["error"] = e.what();
+      fmt::print(" failed: {}\n", reason(e.what(), scan.filename().string()));
+    }
+    bodies.push_back(entry);
+  }
+  json mae = json::object();
+  fmt::print("{:<18}", "MAE (allowance)");
+  for (const auto& n : names) {
+    const double allowance = cat.measurements[std::size_t(cat.index(n))].iso_allowance;
+    const ErrorStats s = error_stats(errs[n], allowance);
+    mae[n] = {{"n", s.n}, {"mae_mm", std::isfinite(s.mae) ? json(s.mae) : json(nullptr)},
+              {"iso_allowance_mm", allowance}, {"inside", s.n > 0 && s.mae_inside}};
+    fmt::print(" {:>14}", s.n ? fmt::format("{:.1f} ({:g}){}", s.mae, allowance, s.mae_inside ? "" : "!") : "-");
+  }
+  fmt::print("\n");
+  return {{"scans", bodies}, {"mae", mae}};
+}
+
+// ---- (c) timing ----------------------------------------------------------------------
+
+// Pins the process to the first core it may run on: "one core of this machine".
+bool pin_to_one_core() {
+  cpu_set_t set;
+  if (sched_getaffinity(0, sizeof set, &set) != 0) return false;
+  for (int c = 0; c < CPU_SETSIZE; ++c) {
+    if (!CPU_ISSET(c, &set)) continue;
+    cpu_set_t one;
+    CPU_ZERO(&one);
+    CPU_SET(c, &one);
+    return sched_setaffinity(0, sizeof one, &one) == 0;
+  }
+  return false;
+}
+
+// The child process of the timing: a fresh process whose peak memory is the
+// pipeline's (plus the scan's reading). Prints one JSON line.
+int time_child(const fs::path& scan_path, int runs) {
+  const bool pinned = pin_to_one_core();
+  const Points pts = read_scan(scan_path).points;
+  std::vector<double> wall, cpu;
+  std::string error;
+  for (int r = 0; r <= runs; ++r) {  // run 0 warms up
+    const std::clock_t c0 = std::clock();
+    const auto t0 = std::chrono::steady_clock::now();
+    try {
+      const ScanResult res = process_scan(pts, {}, scan_path.filename().string());
+      (void)res;
+    } catch (const std::exception& e) {
+      error = e.what();
+    }
+    if (r > 0) {
+      wall.push_back(seconds_since(t0));
+      cpu.push_back(double(std::clock() - c0) / CLOCKS_PER_SEC);
+    }
+  }
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  const json out = {{"points", pts.rows()},
+                    {"pinned_to_one_core", pinned},
+                    {"runs", runs},
+                    {"median_s", quantile(wall, 0.5)},
+                    {"p95_s", quantile(wall, 0.95)},
+                    {"median_cpu_s", quantile(cpu, 0.5)},
+                    {"peak_rss_mb", double(ru.ru_maxrss) / 1024.0},
+                    {"completed", error.empty()},
+                    {"error", error}};
+  std::printf("%s\n", out.dump().c_str());
+  return 0;
+}
+
+std::string run_capture(const std::string& cmd, int* status) {
+  std::string out;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) {
+    *status = -1;
+    return out;
+  }
+  char buf[4096];
+  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
+  *status = pclose(p);
+  return out;
+}
+
+std::string shell_quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+json timing(const Args& args) {
+  fmt::print("\n== (c) timing: process_scan on a 400,000-point scan, one core ==\n");
+  const auto people = draw_people(1, derive(args.seed, 99), "timing");
+  const Body body = make_body(people[0], 30);
+  if (!body.error.empty()) {
+    fmt::print("synthesis failed: {}\n", body.error);
+    return {{"error", body.error}};
+  }
+  const ScanSimResult scan = simulate_scan(body.mesh, {.target_points = 400'000}, derive(args.seed, 98));
+  fs::create_directories(args.out);
+  const fs::path ply = args.out / "timing_scan_400k.ply";
+  write_points_ply(ply, scan.points, "bench_scan timing scan");
+  fmt::print("scan: {} points ({} on the body), written to {}\n", scan.points.rows(), scan.body_points, ply.string());
+
+  const fs::path self = fs::read_symlink("/proc/self/exe");
+  int status = 0;
+  const std::string out = run_capture(
+      shell_quote(self.string()) + " --time-child " + shell_quote(ply.string()) + " " + std::to_string(args.timing_runs),
+      &status);
+  json t;
+  try {
+    t = json::parse(out.substr(out.find('{')));
+  } catch (const std::exception&) {
+    fmt::print("the timing process failed (status {}): {}\n", status, out);
+    return {{"error", "timing process failed"}};
+  }
+  const bool done = t["completed"].get<bool>();
+  fmt::print("{} runs{}: median {:.3f} s, p95 {:.3f} s wall (median {:.3f} s CPU); peak memory {:.0f} MB{}\n",
+             t["runs"].get<int>(),
+             t["pinned_to_one_core"].get<bool>() ? " pinned to one core" : " (could not pin to one core)",
+             t["median_s"].get<double>(), t["p95_s"].get<double>(), t["median_cpu_s"].get<double>(),
+             t["peak_rss_mb"].get<double>(),
+             done ? "" : "\n  NOT COMPLETED: these are times to the failure: " + t["error"].get<std::string>());
+  t["scan_file"] = ply.string();
+  t["scan_points"] = scan.points.rows();
+
+  if (args.open3d) {
+    const fs::path script = fs::path(SARTOR_BENCH_SOURCE_DIR) / "open3d_baseline.py";
+    // One OpenMP thread and one core, as for sartor.
+    const std::string cmd = "OMP_NUM_THREADS=1 taskset -c 0 " + shell_quote(args.python) + " " +
+                            shell_quote(script.string()) + " " + shell_quote(ply.string()) + " --runs " +
+                            std::to_string(args.open3d_runs);
+    const std::string o3 = run_capture(cmd, &status);
+    json o;
+    try {
+      if (status != 0) throw std::runtime_error("exit status");
+      o = json::parse(o3.substr(o3.find('{')));
+    } catch (const std::exception&) {
+      fmt::print("Open3D baseline failed (status {}; its messages are on stderr): {}\n", status, o3);
+      t["open3d"] = {{"error", o3}};
+      return t;
+    }
+    const double ratio = o["median_total_s"].get<double>() / t["median_s"].get<double>();
+    const double cpu_ratio = o["median_total_cpu_s"].get<double>() / t["median_cpu_s"].get<double>();
+    fmt::print("Open3D {} (statistical outlier removal {:.2f} s + normals {:.2f} s + Poisson depth {} {:.2f} s): "
+               "median {:.2f} s wall, {:.2f} s CPU, peak memory {:.0f} MB; Open3D / sartor = {:.1f} wall, "
+               "{:.1f} CPU{}\n",
+               o["open3d_version"].get<std::string>(), o["median_sor_s"].get<double>(),
+               o["median_normals_s"].get<double>(), o["poisson_depth"].get<int>(), o["median_poisson_s"].get<double>(),
+               o["median_total_s"].get<double>(), o["median_total_cpu_s"].get<double>(), o["peak_rss_mb"].get<double>(),
+               ratio, cpu_ratio, done ? "" : " (sartor did not complete: not a fair ratio)");
+    o["ratio_cpu_open3d_over_sartor"] = cpu_ratio;
+    o["ratio_open3d_over_sartor"] = ratio;
+    t["open3d"] = o;
+  }
+  return t;
+}
+
+// ---- (d) robustness sweeps --------------------------------------------------------------
+
+struct Condition {
+  std::string group, name;
+  std::vector<Case> cases;
+};
+
+// The people of a sex nearest a target stature (scaled to it exactly: a person
+// scaled as a whole keeps their proportions).
+std::vector<Person> people_of_stature(const std::vector<Person>& pool, double stature_mm, int count) {
+  std::vector<Person> v = pool;
+  std::sort(v.begin(), v.end(), [&](const Person& a, const Person& b) {
+    return std::abs(a.values.at("stature") - stature_mm) < std::abs(b.values.at("stature") - stature_mm);
+  });
+  v.resize(std::min<std::size_t>(v.size(), std::size_t(count)));
+  for (Person& p : v) {
+    const double f = stature_mm / p.values.at("stature");
+    for (auto& [name, value] : p.values) {
+      if (name == "age") continue;
+      value *= name == "weightkg" ? f * f * f : f;
+    }
+  }
+  return v;
+}
+
+double bmi(const Person& p) {
+  const double h = p.values.at("stature") / 1000.0;
+  return p.values.at("weightkg") / (h * h);
+}
+
+void sweeps(const Args& args, json& doc) {
+  if (args.sweeps.empty()) return;
+  const Catalogue& cat = builtin_catalogue();
+  const int k = args.sweep_bodies;
+  fmt::print("\n== (d) robustness sweeps, {} people per condition ==\n", k);
+  std::vector<Condition> conds;
+  // Bodies live in a list that never moves them (cases point at them).
+  std::vector<std::unique_ptr<Body>> bodies;
+  std::vector<std::pair<Person, double>> to_make;
+  auto add_body = [&](const Person& p, double abduction) {
+    to_make.push_back({p, abduction});
+    bodies.push_back(std::make_unique<Body>());
+    return bodies.back().get();
+  };
+  std::uint64_t case_no = 0;
+  auto scan_seed = [&] { return derive(args.seed, 1000 + case_no++); };
+
+  const std::vector<Person> base = draw_people(k, derive(args.seed, 500), "sweep");
+  std::vector<Body*> base_bodies;
+  for (const Person& p : base) base_bodies.push_back(add_body(p, 30));
+
+  auto with_base = [&](const std::string& group, const std::string& name, ScanSimOptions opts, double holes = 0) {
+    Condition c{group, name, {}};
+    for (Body* b : base_bodies)
+      c.cases.push_back({.condition = name, .body = b, .scan = opts, .scan_seed = scan_seed(), .hole_fraction = holes});
+    conds.push_back(std::move(c));
+  };
+  if (args.sweeps.count("yaw"))
+    for (int yaw = 0; yaw < 360; yaw += 10)
+      with_base("yaw", fmt::format("yaw {} deg", yaw), {.random_pose = false, .yaw_deg = double(yaw)});
+  if (args.sweeps.count("noise"))
+    for (double noise : {0.0, 0.5, 1.0, 1.5, 2.0})
+      with_base("noise", fmt::format("range noise {:g} mm", noise), {.range_noise_mm = noise});
+  if (args.sweeps.count("strays"))
+    for (double strays : {0.0, 0.004, 0.01})
+      with_base("strays", fmt::format("strays {:g}%", 100 * strays), {.stray_fraction = strays});
+  if (args.sweeps.count("holes"))
+    for (double holes : {0.0, 0.025, 0.05, 0.10})
+      with_base("holes", fmt::format("holes {:g}%", 100 * holes), {}, holes);
+  if (args.sweeps.count("abduction"))
+    for (int a = 15; a <= 50; a += 5) {
+      Condition c{"abduction", fmt::format("arms {} deg", a), {}};
+      for (const Person& p : base)
+        c.cases.push_back({.condition = c.name, .body = add_body(p, a), .scan = {}, .scan_seed = scan_seed()});
+      conds.push_back(std::move(c));
+    }
+  if (args.sweeps.count("stature") || args.sweeps.count("build")) {
+    const PopulationModel& pop = builtin_population();
+    const auto women = sample_people(pop, Sex::female, 4000, derive(args.seed, 600));
+    const auto men = sample_people(pop, Sex::male, 4000, derive(args.seed, 601));
+    if (args.sweeps.count("stature"))
+      for (int s = 1450; s <= 2050; s += 100) {
+        // The sex for whom the stature is commoner.
+        const std::vector<Person>& pool = s < 1700 ? women : men;
+        Condition c{"stature", fmt::format("stature {:.2f} m", s / 1000.0), {}};
+        int i = 0;
+        for (Person& p : people_of_stature(pool, s, k)) {
+          p.id = fmt::format("stature-{}-{}", s, i++);
+          c.cases.push_back({.condition = c.name, .body = add_body(p, 30), .scan = {}, .scan_seed = scan_seed()});
+        }
+        conds.push_back(std::move(c));
+      }
+    if (args.sweeps.count("build"))
+      for (const auto* pool : {&women, &men}) {
+        std::vector<Person> v = *pool;
+        std::sort(v.begin(), v.end(), [](const Person& a, const Person& b) { return bmi(a) < bmi(b); });
+        const std::size_t n = v.size(), kk = std::size_t(k);
+        const std::pair<const char*, std::size_t> picks[] = {{"slimmest", 0}, {"median", n / 2 - kk / 2}, {"heaviest", n - kk}};
+        for (const auto& [label, from] : picks) {
+          Condition c{"build", "", {}};
+          double lo = INFINITY, hi = 0;
+          for (std::size_t j = from; j < from + kk; ++j) {
+            Person p = v[j];
+            p.id = fmt::format("build-{}-{}-{}", to_string(p.sex), label, j - from);
+            lo = std::min(lo, bmi(p)), hi = std::max(hi, bmi(p));
+            c.cases.push_back({.condition = "", .body = add_body(p, 30), .scan = {}, .scan_seed = scan_seed()});
+          }
+          c.name = fmt::format("{} {} (BMI {:.1f}-{:.1f})", to_string(v.front().sex), label, lo, hi);
+          for (Case& cs : c.cases) cs.condition = c.name;
+          conds.push_back(std::move(c));
+        }
+      }
+  }
+
+  const auto t0 = std::chrono::steady_clock::now();
+  parallel_for(to_make.size(), args.jobs, "sweep bodies", [&](std::size_t i) {
+    *bodies[i] = make_body(to_make[i].first, to_make[i].second);
+  });
+  std::vector<const Case*> all;
+  for (const Condition& c : conds)
+    for (const Case& cs : c.cases) all.push_back(&cs);
+  std::vector<Outcome> outs(all.size());
+  parallel_for(all.size(), args.jobs, "sweep scans", [&](std::size_t i) { outs[i] = run_case(*all[i]); });
+  fmt::print("{} scans in {:.0f} s\n", all.size(), seconds_since(t0));
+
+  json jd = json::array();
+  fmt::print("{:<34} {:>5} {:>9} {:>10} {:>26}  {}\n", "condition", "ok", "inside", "missed", "worst error (mm)",
+             "first failure");
+  std::size_t at = 0;
+  std::string group;
+  for (const Condition& c : conds) {
+    if (c.group != group) fmt::print("-- {}\n", group = c.group);
+    std::vector<Outcome> mine(outs.begin() + long(at), outs.begin() + long(at + c.cases.size()));
+    at += c.cases.size();
+    int ok = 0, judged = 0, within = 0;
+    double worst = 0, worst_excess = -INFINITY, missed = 0, cut = 0;
+    std::string worst_name;
+    for (const Outcome& o : mine) {
+      missed += o.missed_area / double(mine.size());
+      cut += o.holes_cut / double(mine.size());
+      if (!o.ok) continue;
+      ++ok;
+      for (std::size_t m = 0; m < cat.size(); ++m) {
+        const double e = o.errors[m], allow = cat.measurements[m].iso_allowance;
+        if (!std::isfinite(e) || allow <= 0) continue;
+        ++judged;
+        within += std::abs(e) <= allow;
+        // The worst relative to its allowance.
+        if (std::abs(e) - allow > worst_excess) worst_excess = std::abs(e) - allow, worst = e, worst_name = cat.measurements[m].name;
+      }
+    }
+    const auto reasons = failure_reasons(mine);
+    fmt::print("{:<34} {:>2}/{:<2} {:>9} {:>9.1f}% {:>26}  {}\n", c.name, ok, mine.size(),
+               judged ? fmt::format("{:.0f}%", 100.0 * within / judged) : "-",
+               100 * (missed + cut), worst_name.empty() ? "-" : fmt::format("{} {:+.1f}", worst_name, worst),
+               reasons.empty() ? "" : fmt::format("{}x {}", reasons[0].second, reasons[0].first.substr(0, 90)));
+    jd.push_back({{"group", c.group},
+                  {"condition", c.name},
+                  {"scans", mine.size()},
+                  {"measured", ok},
+                  {"share_within_allowance", judged ? json(double(within) / judged) : json(nullptr)},
+                  {"missed_area_fraction", missed},
+                  {"holes_cut_fraction", cut},
+                  {"worst", worst_name.empty() ? json(nullptr) : json({{"measurement", worst_name}, {"error_mm", worst}})},
+                  {"failures", failures_json(mine)}});
+  }
+  fmt::print("(inside: share of a condition's measurements within their ISO 20685-1 allowance; missed: "
+             "surface the scanner missed plus holes cut; worst: largest error beyond its allowance)\n");
+  doc["sweeps"] = jd;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc == 4 && std::string(argv[1]) == "--time-child") return time_child(argv[2], std::atoi(argv[3]));
+  const Args args = parse_args(argc, argv);
+  json doc = {{"seed", args.seed}};
+  try {
+    if (args.accuracy && args.bodies > 0) doc["accuracy"] = accuracy(args);
+    if (args.makehuman) doc["makehuman"] = makehuman(args);
+    if (args.timing) doc["timing"] = timing(args);
+    sweeps(args, doc);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_scan: %s\n", e.what());
+    return 1;
+  }
+  fs::create_directories(args.out);
+  const fs::path out = args.out / "bench_scan.json";
+  sartor::modeling::detail::write_file_atomically(out, doc.dump(1) + "\n");
+  fmt::print("\nwrote {}\n", out.string());
+  return 0;
+}
