@@ -770,8 +770,8 @@ void sweeps(const Args& args, json& doc) {
   fmt::print("{} scans in {:.0f} s\n", all.size(), seconds_since(t0));
 
   json jd = json::array();
-  fmt::print("{:<34} {:>5} {:>9} {:>10} {:>26}  {}\n", "condition", "ok", "inside", "missed", "worst error (mm)",
-             "first failure");
+  fmt::print("{:<34} {:>5} {:>7} {:>7} {:>6} {:>30}  {}\n", "condition", "ok", "inside", "missed", "cut",
+             "worst error (mm)", "first failure");
   std::size_t at = 0;
   std::string group;
   for (const Condition& c : conds) {
@@ -796,9 +796,8 @@ void sweeps(const Args& args, json& doc) {
       }
     }
     const auto reasons = failure_reasons(mine);
-    fmt::print("{:<34} {:>2}/{:<2} {:>9} {:>9.1f}% {:>26}  {}\n", c.name, ok, mine.size(),
-               judged ? fmt::format("{:.0f}%", 100.0 * within / judged) : "-",
-               100 * (missed + cut), worst_name.empty() ? "-" : fmt::format("{} {:+.1f}", worst_name, worst),
+    fmt::print("{:<34} {:>2}/{:<2} {:>7} {:>6.1f}% {:>5.1f}% {:>30}  {}\n", c.name, ok, mine.size(),
+               judged ? fmt::format("{:.0f}%", 100.0 * within / judged) : "-", 100 * missed, 100 * cut, worst_name.empty() ? "-" : fmt::format("{} {:+.1f}", worst_name, worst),
                reasons.empty() ? "" : fmt::format("{}x {}", reasons[0].second, reasons[0].first.substr(0, 90)));
     jd.push_back({{"group", c.group},
                   {"condition", c.name},
@@ -811,7 +810,7 @@ void sweeps(const Args& args, json& doc) {
                   {"failures", failures_json(mine)}});
   }
   fmt::print("(inside: share of a condition's measurements within their ISO 20685-1 allowance; missed: "
-             "surface the scanner missed plus holes cut; worst: largest error beyond its allowance)\n");
+             "surface the scanner missed; cut: body points cut away in holes; worst: largest error beyond its allowance)\n");
   doc["sweeps"] = jd;
 }
 
