@@ -2,12 +2,14 @@
 # Install sartor's build dependencies (Debian 12 packages) when missing, then
 # configure and build with CMake + Ninja.
 #
-# Usage: bash scripts/setup.sh [--tests | --no-tests] [--sanitize] [--build-dir DIR]
+# Usage: bash scripts/setup.sh [--tests | --no-tests] [--bench] [--sanitize] [--build-dir DIR]
 #
 #   --tests       build the GoogleTest suites too (the default: scripts/test.sh
 #                 relies on it)
 #   --no-tests    build only the libraries and the sartor program (the
 #                 benchmarks live under tests/ and are skipped too)
+#   --bench       also install python3-open3d (the Open3D baseline of
+#                 `bench_scan --open3d`)
 #   --sanitize    build into build-asan (not ./build) with -DSARTOR_SANITIZE=ON
 #                 (AddressSanitizer + UBSan, RelWithDebInfo for usable traces)
 #   --build-dir   build folder (default: build, or build-asan with --sanitize;
@@ -23,15 +25,17 @@ cd "$ROOT"
 
 tests=ON
 sanitize=OFF
+bench=OFF
 build_dir="${SARTOR_BUILD_DIR:-}"
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --tests) tests=ON ;;
     --no-tests) tests=OFF ;;
     --sanitize) sanitize=ON ;;
+    --bench) bench=ON ;;
     --build-dir) shift; build_dir="${1:?--build-dir needs a folder}" ;;
     --build-dir=*) build_dir="${1#--build-dir=}" ;;
-    -h|--help) sed -n '2,18p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,20p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "setup.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
   shift
@@ -46,6 +50,7 @@ packages=(
   libeigen3-dev libceres-dev libopenmesh-dev libdraco-dev libfmt-dev
   libsqlite3-dev libgtest-dev libcli11-dev nlohmann-json3-dev
 )
+if [[ "$bench" == ON ]]; then packages+=(python3-open3d); fi
 missing=()
 for p in "${packages[@]}"; do
   status="$(dpkg-query -W -f='${db:Status-Status}' "$p" 2>/dev/null || true)"
