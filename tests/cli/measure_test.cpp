@@ -115,7 +115,8 @@ class Measure : public ::testing::Test {
   }
 
   // Runs `sartor measure FILE --json ARGS` and checks it measured the body: exit
-  // code 0, every catalogue measurement present, stature within 5 mm of the truth.
+  // code 0, every catalogue measurement present, stature within 10 mm of the truth (a
+  // sanity check: accuracy is bench_scan's business).
   static json expect_measured(const fs::path& file, double true_stature, const std::string& args = "") {
     const RunResult r = sartor("measure " + quote(file) + " --json " + args);
     EXPECT_EQ(r.code, 0) << r.err;
@@ -126,7 +127,7 @@ class Measure : public ::testing::Test {
     const json& stature = doc["measurements"]["stature"]["value"];
     EXPECT_TRUE(stature.is_number()) << stature;
     if (stature.is_number()) {
-      EXPECT_NEAR(stature.get<double>(), true_stature, 5.0);
+      EXPECT_NEAR(stature.get<double>(), true_stature, 10.0);
     }
     return doc;
   }
