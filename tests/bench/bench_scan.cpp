@@ -9,11 +9,12 @@
 //       lie inside the measurement's allowance; the table says which do.
 //   (b) the MakeHuman scans of ../shared/data (another scanner, realistic bodies)
 //       against their files' truth_mm, body by body, with the MAE.
-//   (c) timing: median and p95 wall time of process_scan on a 400,000-point scan,
-//       pinned to one core, and the peak memory (ru_maxrss) of a fresh process
-//       that reads the scan and runs the pipeline; beside it, with --open3d, the
-//       Open3D baseline (statistical outlier removal + Poisson reconstruction,
-//       tests/bench/open3d_baseline.py) on the same PLY, and the ratio.
+//   (c) timing: median and p95 wall time of process_scan on 400,000-point scans
+//       (each run several times after a warm-up), pinned to one core, and the peak
+//       memory (ru_maxrss) of a fresh process that reads the scans and runs the
+//       pipeline; beside it, with --open3d, the Open3D baseline (statistical
+//       outlier removal + Poisson reconstruction, tests/bench/open3d_baseline.py)
+//       on the first scan's PLY, and the ratio.
 //   (d) robustness sweeps (--sweeps): yaw 0-350 in 10 degree steps, arm
 //       abduction 15-50 degrees, statures 1.45-2.05 m, slimmest to heaviest people
 //       of the population, range noise 0-2 mm, stray points up to 1%, holes up to
@@ -24,12 +25,12 @@
 //
 //   build/tests/bench_scan [--bodies 100] [--seed 1] [--jobs 1] [--out out/bench_scan]
 //                          [--sweeps all|yaw,abduction,stature,build,noise,strays,holes]
-//                          [--sweep-bodies 3] [--timing-runs 11] [--open3d]
+//                          [--sweep-bodies 3] [--timing-scans 3] [--timing-runs 5] [--open3d]
 //                          [--open3d-runs 3] [--python /usr/bin/python3]
 //                          [--skip-accuracy] [--skip-makehuman] [--skip-timing]
 //
-// Results go to stdout as tables and to OUT/bench_scan.json; the timing scan is
-// OUT/timing_scan_400k.ply.
+// Results go to stdout as tables and to OUT/bench_scan.json; the timing scans are
+// OUT/timing_scan_400k_N.ply.
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -83,7 +84,8 @@ struct Args {
   fs::path out = "out/bench_scan";
   std::set<std::string> sweeps;  // (d) conditions to run
   int sweep_bodies = 3;          // people per sweep condition
-  int timing_runs = 11;          // (c) timed runs after a warm-up
+  int timing_runs = 5;           // (c) timed runs of each scan after a warm-up
+  int timing_scans = 3;          // (c) 400,000-point scans (women and men alternating)
   bool open3d = false;           // (c) run the Open3D baseline
   int open3d_runs = 3;
   std::string python = "/usr/bin/python3";  // Debian's, where python3-open3d installs
@@ -113,6 +115,7 @@ Args parse_args(int argc, char** argv) {
     else if (k == "--out") a.out = value();
     else if (k == "--sweep-bodies") a.sweep_bodies = std::max(1, std::stoi(value()));
     else if (k == "--timing-runs") a.timing_runs = std::max(1, std::stoi(value()));
+    else if (k == "--timing-scans") a.timing_scans = std::max(1, std::stoi(value()));
     else if (k == "--open3d") a.open3d = true;
     else if (k == "--open3d-runs") a.open3d_runs = std::max(1, std::stoi(value()));
     else if (k == "--python") a.python = value();
@@ -523,30 +526,35 @@ bool pin_to_one_core() {
 
 // The child process of the timing: a fresh process whose peak memory is the
 // pipeline's (plus the scan's reading). Prints one JSON line.
-int time_child(const fs::path& scan_path, int runs) {
+int time_child(const std::vector<fs::path>& scan_paths, int runs) {
   const bool pinned = pin_to_one_core();
-  const Points pts = read_scan(scan_path).points;
   std::vector<double> wall, cpu;
   std::string error;
-  for (int r = 0; r <= runs; ++r) {  // run 0 warms up
-    const std::clock_t c0 = std::clock();
-    const auto t0 = std::chrono::steady_clock::now();
-    try {
-      const ScanResult res = process_scan(pts, {}, scan_path.filename().string());
-      (void)res;
-    } catch (const std::exception& e) {
-      error = e.what();
-    }
-    if (r > 0) {
-      wall.push_back(seconds_since(t0));
-      cpu.push_back(double(std::clock() - c0) / CLOCKS_PER_SEC);
+  Eigen::Index points = 0;
+  for (const fs::path& scan_path : scan_paths) {
+    const Points pts = read_scan(scan_path).points;
+    points = std::max(points, pts.rows());
+    for (int r = 0; r <= runs; ++r) {  // run 0 warms up
+      const std::clock_t c0 = std::clock();
+      const auto t0 = std::chrono::steady_clock::now();
+      try {
+        const ScanResult res = process_scan(pts, {}, scan_path.filename().string());
+        (void)res;
+      } catch (const std::exception& e) {
+        error = e.what();
+      }
+      if (r > 0) {
+        wall.push_back(seconds_since(t0));
+        cpu.push_back(double(std::clock() - c0) / CLOCKS_PER_SEC);
+      }
     }
   }
   rusage ru{};
   getrusage(RUSAGE_SELF, &ru);
-  const json out = {{"points", pts.rows()},
+  const json out = {{"max_points", points},
                     {"pinned_to_one_core", pinned},
-                    {"runs", runs},
+                    {"scans", scan_paths.size()},
+                    {"runs", wall.size()},
                     {"median_s", quantile(wall, 0.5)},
                     {"p95_s", quantile(wall, 0.95)},
                     {"median_cpu_s", quantile(cpu, 0.5)},
@@ -577,24 +585,31 @@ std::string shell_quote(const std::string& s) {
 }
 
 json timing(const Args& args) {
-  fmt::print("\n== (c) timing: process_scan on a 400,000-point scan, one core ==\n");
-  const auto people = draw_people(1, derive(args.seed, 99), "timing");
-  const Body body = make_body(people[0], 30);
-  if (!body.error.empty()) {
-    fmt::print("synthesis failed: {}\n", body.error);
-    return {{"error", body.error}};
-  }
-  const ScanSimResult scan = simulate_scan(body.mesh, {.target_points = 400'000}, derive(args.seed, 98));
+  fmt::print("\n== (c) timing: process_scan on {} 400,000-point scans, one core ==\n", args.timing_scans);
+  const auto people = draw_people(args.timing_scans, derive(args.seed, 99), "timing");
   fs::create_directories(args.out);
-  const fs::path ply = args.out / "timing_scan_400k.ply";
-  write_points_ply(ply, scan.points, "bench_scan timing scan");
-  fmt::print("scan: {} points ({} on the body), written to {}\n", scan.points.rows(), scan.body_points, ply.string());
+  std::vector<fs::path> plys;
+  std::string files;
+  for (std::size_t i = 0; i < people.size(); ++i) {
+    const Body body = make_body(people[i], 30);
+    if (!body.error.empty()) {
+      fmt::print("synthesis failed: {}\n", body.error);
+      return {{"error", body.error}};
+    }
+    const ScanSimResult scan =
+        simulate_scan(body.mesh, {.target_points = 400'000}, derive(args.seed, 98, i));
+    plys.push_back(args.out / fmt::format("timing_scan_400k_{}.ply", i));
+    write_points_ply(plys.back(), scan.points, "bench_scan timing scan");
+    fmt::print("scan {}: {} points ({} on the body), written to {}\n", i, scan.points.rows(), scan.body_points,
+               plys.back().string());
+    files += " " + shell_quote(plys.back().string());
+  }
+  const fs::path& ply = plys.front();
 
   const fs::path self = fs::read_symlink("/proc/self/exe");
   int status = 0;
   const std::string out = run_capture(
-      shell_quote(self.string()) + " --time-child " + shell_quote(ply.string()) + " " + std::to_string(args.timing_runs),
-      &status);
+      shell_quote(self.string()) + " --time-child " + std::to_string(args.timing_runs) + files, &status);
   json t;
   try {
     t = json::parse(out.substr(out.find('{')));
@@ -609,8 +624,8 @@ json timing(const Args& args) {
              t["median_s"].get<double>(), t["p95_s"].get<double>(), t["median_cpu_s"].get<double>(),
              t["peak_rss_mb"].get<double>(),
              done ? "" : "\n  NOT COMPLETED: these are times to the failure: " + t["error"].get<std::string>());
-  t["scan_file"] = ply.string();
-  t["scan_points"] = scan.points.rows();
+  t["scan_files"] = json::array();
+  for (const fs::path& p : plys) t["scan_files"].push_back(p.string());
 
   if (args.open3d) {
     const fs::path script = fs::path(SARTOR_BENCH_SOURCE_DIR) / "open3d_baseline.py";
@@ -817,7 +832,8 @@ void sweeps(const Args& args, json& doc) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc == 4 && std::string(argv[1]) == "--time-child") return time_child(argv[2], std::atoi(argv[3]));
+  if (argc >= 4 && std::string(argv[1]) == "--time-child")
+    return time_child(std::vector<fs::path>(argv + 3, argv + argc), std::atoi(argv[2]));
   const Args args = parse_args(argc, argv);
   json doc = {{"seed", args.seed}};
   try {
