@@ -166,8 +166,20 @@ void run_measure(const MeasureArgs& args) {
 
   // Everything is computed: write the files (all or none), then print.
   PendingOutputs pending;
-  if (!args.model_out.empty()) write_model(pending.add(args.model_out), r.model);
-  if (!args.mesh_out.empty()) write_mesh(pending.add(args.mesh_out), r.mesh);
+  // Messages name the file the user asked for, not its temporary name.
+  auto writing = [](const std::string& out, auto&& write) {
+    try {
+      write();
+    } catch (const IoError& e) {
+      throw IoError(fmt::format("{}: cannot write ({})", out, e.what()));
+    } catch (const InvalidInputError& e) {
+      throw InvalidInputError(fmt::format("{}: {}", out, e.what()));
+    }
+  };
+  if (!args.model_out.empty())
+    writing(args.model_out, [&] { write_model(pending.add(args.model_out), r.model); });
+  if (!args.mesh_out.empty())
+    writing(args.mesh_out, [&] { write_mesh(pending.add(args.mesh_out), r.mesh); });
   pending.commit();
   if (!args.model_out.empty()) log("wrote " + args.model_out);
   if (!args.mesh_out.empty())
