@@ -53,7 +53,8 @@ RunResult sartor(const std::string& args) {
 }
 
 // One synthesised woman and one man, and a default (~400,000-point) scan of each,
-// made once for the suite.
+// each made the first time a test of the process asks for it (ctest runs every
+// test in its own process; most need neither).
 class Measure : public ::testing::Test {
  protected:
   struct Subject {
@@ -62,31 +63,31 @@ class Measure : public ::testing::Test {
     Points scan;         // mm, z up, random yaw and offset
   };
 
-  static void SetUpTestSuite() {
-    dir_ = new fs::path(test::scratch_dir());
-    subjects_ = new std::vector<Subject>;
-    const PopulationModel& pop = builtin_population();
-    const Person people[] = {sample_people(pop, Sex::female, 1, 31)[0],
-                             sample_people(pop, Sex::male, 1, 32)[0]};
-    std::uint64_t seed = 5;
-    for (const Person& p : people) {
-      Subject s;
-      const SynthesisResult body = synthesize_body(p, {.arm_abduction_deg = 25});
-      s.stature = measure(body.model).values["stature"];
-      s.mesh = build_mesh(body.model);
-      s.scan = simulate_scan(s.mesh, {}, seed++).points;
-      subjects_->push_back(std::move(s));
-    }
-  }
+  static void SetUpTestSuite() { dir_ = new fs::path(test::scratch_dir()); }
   static void TearDownTestSuite() {
     std::error_code ec;
     fs::remove_all(*dir_, ec);
     delete dir_;
-    delete subjects_;
+    delete subjects_[0];
+    delete subjects_[1];
+    subjects_[0] = subjects_[1] = nullptr;
   }
 
-  static const Subject& woman() { return (*subjects_)[0]; }
-  static const Subject& man() { return (*subjects_)[1]; }
+  static const Subject& subject(int i) {
+    if (subjects_[i] == nullptr) {
+      const Sex sex = i == 0 ? Sex::female : Sex::male;
+      const Person p = sample_people(builtin_population(), sex, 1, 31 + std::uint64_t(i))[0];
+      auto* s = new Subject;
+      const SynthesisResult body = synthesize_body(p, {.arm_abduction_deg = 25});
+      s->stature = measure(body.model).values["stature"];
+      s->mesh = build_mesh(body.model);
+      s->scan = simulate_scan(s->mesh, {}, 5 + std::uint64_t(i)).points;
+      subjects_[i] = s;
+    }
+    return *subjects_[i];
+  }
+  static const Subject& woman() { return subject(0); }
+  static const Subject& man() { return subject(1); }
   static fs::path dir() { return *dir_; }
 
   // Writes `points` as a binary PLY in the scratch folder.
@@ -133,10 +134,10 @@ class Measure : public ::testing::Test {
   }
 
   static fs::path* dir_;
-  static std::vector<Subject>* subjects_;
+  static Subject* subjects_[2];
 };
 fs::path* Measure::dir_ = nullptr;
-std::vector<Measure::Subject>* Measure::subjects_ = nullptr;
+Measure::Subject* Measure::subjects_[2] = {nullptr, nullptr};
 
 // Points spread over the surface of a mesh, area-weighted, with 1 mm noise.
 Points sample_surface(const TriMesh& mesh, int n, unsigned seed) {
