@@ -18,7 +18,8 @@
 //   (d) robustness sweeps (--sweeps): yaw 0-350 in 10 degree steps, arm
 //       abduction 15-50 degrees, statures 1.45-2.05 m, slimmest to heaviest people
 //       of the population, range noise 0-2 mm, stray points up to 1%, holes up to
-//       10% of the surface; per condition the failures and the worst errors.
+//       10% of the surface (and a floor patch); per condition the failures and
+//       the worst errors.
 //
 // While process_scan cannot finish, every run counts as a failure and the bench
 // prints why; the timing then is the time to that failure, marked as such.
@@ -725,6 +726,7 @@ void sweeps(const Args& args, json& doc) {
   if (args.sweeps.count("strays"))
     for (double strays : {0.0, 0.004, 0.01})
       with_base("strays", fmt::format("strays {:g}%", 100 * strays), {.stray_fraction = strays});
+  if (args.sweeps.count("strays")) with_base("strays", "floor patch", {.floor_patch = true});
   if (args.sweeps.count("holes"))
     for (double holes : {0.0, 0.025, 0.05, 0.10})
       with_base("holes", fmt::format("holes {:g}%", 100 * holes), {}, holes);
