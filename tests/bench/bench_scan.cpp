@@ -38,6 +38,7 @@
 
 #include <sched.h>
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
@@ -337,10 +338,12 @@ template <class F>
 void parallel_for(std::size_t n, unsigned jobs, const std::string& label, F&& fn) {
   std::atomic<std::size_t> next{0}, done{0};
   std::mutex print;
+  const bool tty = ::isatty(2);  // a progress line only for a person watching
   auto worker = [&] {
     for (std::size_t i; (i = next++) < n;) {
       fn(i);
       const std::size_t d = ++done;
+      if (!tty) continue;
       std::lock_guard lock(print);
       std::fprintf(stderr, "\r%s %zu/%zu", label.c_str(), d, n);
       std::fflush(stderr);
@@ -351,7 +354,7 @@ void parallel_for(std::size_t n, unsigned jobs, const std::string& label, F&& fn
     pool.emplace_back(worker);
   worker();
   for (auto& t : pool) t.join();
-  std::fprintf(stderr, "\n");
+  if (tty) std::fprintf(stderr, "\n");
 }
 
 // Failure reasons with their counts, most frequent first.
