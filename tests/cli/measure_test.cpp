@@ -329,6 +329,13 @@ TEST_F(Measure, unknown_mesh_extension_is_refused_before_reading) {
   EXPECT_NE(r.err.find("mesh format"), std::string::npos) << r.err;
 }
 
+TEST_F(Measure, help_lists_every_option) {
+  const RunResult r = sartor("measure --help");
+  EXPECT_EQ(r.code, 0) << r.err;
+  for (const char* opt : {"--json", "--units", "--up", "--model", "--mesh", "--report"})
+    EXPECT_NE(r.out.find(opt), std::string::npos) << opt;
+}
+
 TEST_F(Measure, bad_units_is_a_usage_error) {
   const RunResult r = sartor("measure " + quote(dir() / "x.ply") + " --units furlong");
   EXPECT_EQ(r.code, 2) << r.err;
