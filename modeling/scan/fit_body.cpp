@@ -6,6 +6,7 @@
 #include <limits>
 #include <numeric>
 #include <optional>
+#include <set>
 #include <unordered_map>
 
 #include <ceres/ceres.h>
@@ -321,35 +322,6 @@ Slab rows_of(const Slab& q, const std::vector<int>& rows) {
   return out;
 }
 
-// ---- profiles and breakpoints --------------------------------------------------
-
-// The breakpoint of a profile: the sample at which two least-squares lines, one
-// over the `w` before it and one over the `w` after it, fit best together.
-// Returns the index, or -1 when the range is too short.
-int breakpoint(const std::vector<double>& t, const std::vector<double>& f, double w) {
-  auto sse = [&](int a, int b) {  // line fit over samples [a, b)
-    const int n = b - a;
-    if (n < 3) return 1e18;
-    double st = 0, sf = 0, stt = 0, stf = 0, sff = 0;
-    for (int i = a; i < b; ++i) st += t[i], sf += f[i], stt += t[i] * t[i], stf += t[i] * f[i], sff += f[i] * f[i];
-    const double vt = stt - st * st / n, cf = stf - st * sf / n, vf = sff - sf * sf / n;
-    return vt > 1e-12 ? vf - cf * cf / vt : vf;
-  };
-  int best = -1;
-  double best_e = 1e18;
-  const int n = int(t.size());
-  for (int k = 0; k < n; ++k) {
-    int a = k, b = k;
-    while (a > 0 && t[k] - t[a - 1] <= w) --a;
-    while (b + 1 < n && t[b + 1] - t[k] <= w) ++b;
-    if (k - a < 4 || b - k < 4) continue;
-    const double e = sse(a, k + 1) + sse(k, b + 1);
-    if (e < best_e) best_e = e, best = k;
-  }
-  return best;
-}
-
-
 // ---- the detector ---------------------------------------------------------------
 
 struct ArmAxis {
@@ -618,7 +590,8 @@ void Detector::run() {
       // it closes.
       double apex = z0;
       if (arm_side < 1e17 && arm_side > torso_side) {
-        double g0 = torso_side, g1 = arm_side;
+        double g0 = torso_side, g1 = arm_side, width = arm_side - torso_side;
+        int wider = 0;
         for (double z = z0; z < z0 + 0.08 * H; z += 1) {
           std::vector<double> ys;
           C.for_z(z - 1, z + 1, [&](int i) {
@@ -632,9 +605,20 @@ void Detector::run() {
             if (hi < g0 - 3 || lo > g1 + 3) continue;  // must overlap the gap below
             if (hi - lo > best) best = hi - lo, b0 = lo, b1 = hi;
           }
+          // Closed; or wider than below for three steps running, which is a
+          // hole in the scan (the side under the arm is often unseen), not
+          // the gap (noise alone widens it by a step now and then).
+          if (best < 2.5) {
+            apex = z;
+            break;
+          }
+          if (best > width + 3) {
+            if (++wider == 3) break;
+            continue;
+          }
+          wider = 0;
           apex = z;
-          if (best < 2.5) break;
-          g0 = b0, g1 = b1;
+          g0 = b0, g1 = b1, width = best;
         }
       }
       zs[s] = apex;
@@ -889,13 +873,14 @@ void Detector::run() {
     if (nb_n.z() < 0) nb_n = -nb_n;
     nb_c = 0.5 * (su + ce);
     const Plane pl = plane_with(nb_c, nb_n, d);
-    Contour c = contour_of(slab(C, pl, 2.0, 0.065 * H));
+    // Within 1.5 half-depths of the centre: not the shoulders beside the neck.
+    Contour c = contour_of(slab(C, pl, 2.0, std::min(0.065 * H, 0.75 * d.norm())));
     if (!c.ok) throw InvalidInputError("no neck found above the shoulders");
     V["neck_base_girth"] = c.girth();
     neck_half = 0.5 * c.extent_v();
     const double hs = H / 1700.0;
     const Plane pm = plane_with(nb_c + 32 * hs * nb_n + 6 * hs * Vec3::UnitX(), nb_n, d);
-    Contour m = contour_of(slab(C, pm, 2.0, 0.05 * H));
+    Contour m = contour_of(slab(C, pm, 2.0, std::min(0.05 * H, 0.7 * d.norm())));
     if (!m.ok) throw InvalidInputError("no neck found above the shoulders");
     V["neck_girth"] = m.girth();
   }
@@ -1070,7 +1055,12 @@ void Detector::run() {
   // The ANSUR names of the catalogue values, for synthesis (but the surface
   // lengths whose cloud estimate is not yet trustworthy).
   for (const auto& m : builtin_catalogue().measurements) {
-    if (m.name == "vertical_trunk_girth" || m.name == "crotch_length" || m.name == "shoulder_length") continue;
+    // (Measured against synthesis truth these err by more than the population's
+    // spread: bench_scan in the README. Synthesis takes its priors instead.)
+    static const std::set<std::string> kUntrusted = {
+        "vertical_trunk_girth", "crotch_length", "shoulder_length", "neck_base_girth",
+        "neck_girth", "arm_length", "upper_arm_length"};
+    if (kUntrusted.count(m.name)) continue;
     if (!m.ansur.empty() && V.count(m.name) && std::isfinite(V[m.name])) A[m.ansur] = V[m.name];
   }
 }
