@@ -107,10 +107,13 @@ set_target_properties(sartor_db PROPERTIES EXPORT_NAME db)
 # ---- surrogate --------------------------------------------------------------
 add_library(sartor_surrogate
   surrogate/shape_space.cpp
+  surrogate/training_set.cpp
+  surrogate/surrogate.cpp
+  surrogate/generate.cpp
 )
 add_library(sartor::surrogate ALIAS sartor_surrogate)
 target_compile_options(sartor_surrogate PRIVATE ${SARTOR_WARNINGS})
-target_link_libraries(sartor_surrogate PUBLIC sartor_modeling sartor_db PRIVATE fmt::fmt)
+target_link_libraries(sartor_surrogate PUBLIC sartor_modeling sartor_db PRIVATE Ceres::ceres fmt::fmt Threads::Threads)
 set_target_properties(sartor_surrogate PROPERTIES EXPORT_NAME surrogate)
 
 # ---- the sartor program -----------------------------------------------------
@@ -122,6 +125,8 @@ add_executable(sartor
   cli/cmd_scan_sim.cpp
   cli/cmd_export.cpp
   cli/cmd_population_summary.cpp
+  cli/cmd_train.cpp
+  cli/cmd_generate.cpp
 )
 target_compile_options(sartor PRIVATE ${SARTOR_WARNINGS})
 target_compile_definitions(sartor PRIVATE SARTOR_VERSION="${PROJECT_VERSION}")
