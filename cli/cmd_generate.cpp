@@ -3,6 +3,7 @@
 // a body from tape measurements, with every catalogue measurement of the result.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <filesystem>
@@ -69,7 +70,20 @@ void run_generate(const GenerateArgs& args) {
     throw InvalidInputError(fmt::format("{}: a feature model is written as .json", args.model));
 
   std::map<std::string, double> given;
-  if (!args.from.empty()) given = read_measurement_file(args.from);
+  if (!args.from.empty()) {
+    // A file may hold every measurement of a body; pinning all of them at once is
+    // over-determined, so only the tape measurements the surrogate is built for are
+    // taken from it (flags may add others).
+    int ignored = 0;
+    for (const auto& [name, value] : read_measurement_file(args.from)) {
+      const auto& keys = key_measurements();
+      if (std::find(keys.begin(), keys.end(), name) != keys.end() || name == "omphalion_waist_girth")
+        given[name] = value;
+      else
+        ++ignored;
+    }
+    if (ignored) log(fmt::format("{}: using {} key measurements, ignoring {} others", args.from, given.size(), ignored));
+  }
   for (const auto& [name, value] : args.flags) {
     if (given.count(name) && given[name] != value)
       log(fmt::format("--{} {} overrides {} from {}", builtin_catalogue().measurements[std::size_t(

@@ -4,9 +4,10 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdlib>
 #include <cmath>
 #include <limits>
+
+#include <Eigen/Cholesky>
 
 #include "modeling/body/build_mesh.h"
 #include "modeling/core/catalogue.h"
@@ -80,29 +81,58 @@ GenerateResult generate(const Surrogate& s, const std::map<std::string, double>&
   // Per input: the mesh's sensitivity relative to the forward model's (a secant
   // estimate along the steps taken; 1 until there is a step). Where the mesh moves
   // more or less than the model says, the next target is scaled to match, so the
-  // rounds neither oscillate nor crawl.
+  // rounds neither oscillate nor crawl. A round that ends worse than the best so
+  // far steps back halfway towards the best (a few measurements, bust girth above
+  // all, respond unevenly where the measuring level jumps).
   std::map<std::string, double> gain, last_measured, last_forward;
   for (const auto& [name, value] : given) gain[name] = 1;
+  struct Best {
+    Eigen::VectorXd u;
+    FeatureModel model;
+    BodyMeasurement measured;
+    double error = std::numeric_limits<double>::infinity();
+    std::string worst;
+  } best;
+  int backtracks = 0;
   for (;;) {
-    r.model = s.model_of(u);
+    FeatureModel model = s.model_of(u);
     try {
-      validate_model(builtin_topology(), r.model);
+      validate_model(builtin_topology(), model);
     } catch (const InvalidInputError& e) {
-      throw SolverError(std::string("the generated shape degenerated: ") + e.what());
+      if (best.u.size() == 0) throw SolverError(std::string("the generated shape degenerated: ") + e.what());
+      u = best.u + 0.5 * (u - best.u);  // too far: back towards the best body
+      if (++backtracks > 4 || ++r.iterations >= opts.max_iterations) break;
+      continue;
     }
     ++r.iterations;
-    r.measured = measure_rings(evaluate_rings(r.model));
+    BodyMeasurement measured = measure_rings(evaluate_rings(model));
     const Eigen::VectorXd f = s.forward(u);
-    r.max_input_error_mm = 0;
+    double err = 0;
+    std::string worst;
+    for (const auto& [name, value] : given) {
+      const double got = measured.values.values[std::size_t(cat.index(name))];
+      if (!std::isfinite(got)) throw SolverError(fmt::format("{} could not be measured on the generated body", name));
+      if (std::abs(got - value) > err) err = std::abs(got - value), worst = name;
+    }
+    if (err < best.error) {
+      best = {u, std::move(model), std::move(measured), err, worst};
+      backtracks = 0;
+    } else if (r.iterations < opts.max_iterations && ++backtracks <= 4) {
+      u = best.u + 0.5 * (u - best.u);
+      for (auto& [name, g] : gain) g = 1;
+      last_measured.clear();
+      continue;
+    } else {
+      break;
+    }
+    if (best.error <= aim || r.iterations >= opts.max_iterations) break;
     for (const auto& [name, value] : given) {
       const int j = cat.index(name);
-      const double got = r.measured.values.values[std::size_t(j)];
-      if (!std::isfinite(got)) throw SolverError(fmt::format("{} could not be measured on the generated body", name));
-      const double e = std::abs(got - value);
-      if (e > r.max_input_error_mm) r.max_input_error_mm = e, r.worst_input = name;
+      const double got = best.measured.values.values[std::size_t(j)];
       if (last_measured.count(name)) {
         const double df = f[j] - last_forward[name], dm = got - last_measured[name];
-        if (std::abs(df) > 0.05) gain[name] = std::clamp(dm / df, 0.2, 5.0);
+        // Only a clear, same-signed response updates the gain.
+        if (std::abs(df) > 0.5 && dm / df > 0.3 && dm / df < 4) gain[name] = dm / df;
       }
       last_measured[name] = got;
       last_forward[name] = f[j];
@@ -110,11 +140,64 @@ GenerateResult generate(const Surrogate& s, const std::map<std::string, double>&
       // gain: f_j(u') + bias = t_j  with  f_j(u') = f_j(u) + (t_j - got) / gain.
       refine.bias[name] = value - f[j] - (value - got) / gain[name];
     }
-    if (std::getenv("SARTOR_DEBUG_GEN")) { std::string l; for (const auto& [name, value] : given) l += fmt::format(" {}={:+.2f}(g{:.2f})", name, r.measured.values.values[std::size_t(cat.index(name))] - value, gain[name]); fmt::print(stderr, "round {}:{}  |u|={:.2f}\n", r.iterations, l, u.norm()); }
-    if (r.max_input_error_mm <= aim || r.iterations >= opts.max_iterations) break;
     refine.start = u;
     u = s.predict(given, refine).coefficients;
   }
+  // Fallback for the rare body where the forward model points the wrong way (the
+  // bust girth is a maximum over a band of levels, and on some men it sits at the
+  // band's top, where other sections than the bust's decide it): Gauss-Newton on
+  // the mesh's own Jacobian by forward differences, under the same prior:
+  // (I + w J^T J) du = w J^T (t - m) - u.
+  const double h = 0.02;
+  for (int round = 0; round < 4 && best.error > aim; ++round) {
+    const int c = s.components(), g = int(given.size());
+    Eigen::MatrixXd J(g, c);
+    Eigen::VectorXd res(g);
+    int k = 0;
+    for (const auto& [name, value] : given) res[k++] = value - best.measured.values.values[std::size_t(cat.index(name))];
+    for (int i = 0; i < c; ++i) {
+      Eigen::VectorXd up = best.u;
+      up[i] += h;
+      const BodyMeasurement mu = measure_rings(evaluate_rings(s.model_of(up)));
+      k = 0;
+      for (const auto& [name, value] : given) {
+        const std::size_t j = std::size_t(cat.index(name));
+        J(k++, i) = (mu.values.values[j] - best.measured.values.values[j]) / h;
+      }
+    }
+    const double w = 1 / std::pow(refine.fixed_sd_mm, 2);
+    const Eigen::MatrixXd A = Eigen::MatrixXd::Identity(c, c) + w * J.transpose() * J;
+    Eigen::VectorXd du = A.ldlt().solve(w * J.transpose() * res - best.u);
+    bool improved = false;
+    for (int halve = 0; halve < 4 && !improved; ++halve, du *= 0.5) {
+      const Eigen::VectorXd cand = best.u + du;
+      FeatureModel model = s.model_of(cand);
+      try {
+        validate_model(builtin_topology(), model);
+      } catch (const InvalidInputError&) {
+        continue;
+      }
+      ++r.iterations;
+      BodyMeasurement measured = measure_rings(evaluate_rings(model));
+      double err = 0;
+      std::string worst;
+      for (const auto& [name, value] : given) {
+        const double got = measured.values.values[std::size_t(cat.index(name))];
+        if (std::isfinite(got) && std::abs(got - value) > err) err = std::abs(got - value), worst = name;
+        if (!std::isfinite(got)) err = std::numeric_limits<double>::infinity();
+      }
+      if (err < best.error) {
+        best = {cand, std::move(model), std::move(measured), err, worst};
+        improved = true;
+      }
+    }
+    if (!improved) break;
+  }
+  u = best.u;
+  r.model = std::move(best.model);
+  r.measured = std::move(best.measured);
+  r.max_input_error_mm = best.error;
+  r.worst_input = best.worst;
   if (r.max_input_error_mm > opts.tolerance_mm) {
     const std::string msg = fmt::format("{} is {:.2f} mm from its input after {} rounds (tolerance {} mm)",
                                         r.worst_input, r.max_input_error_mm, r.iterations, opts.tolerance_mm);

@@ -494,9 +494,12 @@ nlohmann::json cross_validate(const TrainingSet& all, Sex sex, const TrainOption
   for (int i = 0; i < int(all.size()); ++i)
     if (all[std::size_t(i)].sex == sex) ids.push_back(i);
   const int n = int(ids.size());
-  if (n < 2 * opts.folds)
-    throw InvalidInputError(fmt::format("{}-fold cross-validation needs at least {} bodies, got {}",
-                                        opts.folds, 2 * opts.folds, n));
+  // Each fold trains on the others, which fit_surrogate needs 8 or more of.
+  if (n < 2 * opts.folds || n - (n + opts.folds - 1) / opts.folds < 8)
+    throw InvalidInputError(fmt::format(
+        "{}-fold cross-validation of {} {} bodies leaves too few to train each fold (8); use "
+        "fewer folds or more bodies",
+        opts.folds, n, to_string(sex)));
   // Folds by subject: order by a hash of the id, deal round-robin.
   std::vector<int> order(ids);
   std::sort(order.begin(), order.end(), [&](int a, int b) {

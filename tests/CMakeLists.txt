@@ -45,7 +45,8 @@ sartor_test(scan_test
   modeling/scan/filter_noise_test.cpp
   modeling/scan/orient_test.cpp)
 sartor_test(db_test db/database_test.cpp)
-sartor_test(surrogate_test surrogate/shape_space_test.cpp)
+sartor_test(surrogate_test surrogate/shape_space_test.cpp
+  surrogate/surrogate_test.cpp surrogate/cli_surrogate_test.cpp)
 sartor_test(cli_test cli/cli_test.cpp)
 
 if(SARTOR_BUILD_BENCHMARKS)
