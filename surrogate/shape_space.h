@@ -44,7 +44,9 @@ class ShapeSpace {
   double explained_ = 0;
 };
 
-/// \brief Fit a shape space to #N by #P body vectors (one body per row).
+/// \brief Fit a shape space to #N by #P body vectors (one body per row). Large sets
+/// (min(N, P) >= 4 (max_components + 20)) use a randomised SVD with two power
+/// iterations, seeded, so the result is the same on every run.
 /// \throw InvalidInputError for fewer than 2 rows, non-finite values or invalid
 /// options.
 ShapeSpace fit_shape_space(const Eigen::MatrixXd& bodies, const ShapeSpaceOptions& opts = {});

@@ -18,6 +18,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <cstring>
 #include <filesystem>
 #include <map>
@@ -174,7 +175,7 @@ int main(int argc, char** argv) {
     }
   }
   // Train time on a set of timing_bodies (the synthesised ones repeated), one sex.
-  double timing_seconds = NAN;
+  double timing_seconds = NAN, timing_cpu = NAN;
   if (timing_bodies > 0 && !all_train.empty()) {
     TrainingSet big;
     for (int i = 0; int(big.size()) < timing_bodies; ++i) {
@@ -184,8 +185,10 @@ int main(int argc, char** argv) {
       big.push_back(std::move(b));
     }
     const auto t0 = std::chrono::steady_clock::now();
+    const std::clock_t c0 = std::clock();
     const TrainResult tr = train(big, Sex::female, {.threads = threads});
     timing_seconds = seconds_since(t0);
+    timing_cpu = double(std::clock() - c0) / CLOCKS_PER_SEC;
     fmt::print(stderr, "timing set: {}\n", tr.brief_report());
   }
 
@@ -215,7 +218,9 @@ int main(int argc, char** argv) {
       "fit (no CV), both sexes: {:.2f} s; train with 5-fold CV, both sexes: {:.2f} s\n",
       tested, refused, 100.0 * within / std::max(1, tested), meeting, compared, 1000 * gen_p50,
       1000 * gen_p95, trained_bodies, synth_seconds, threads, fit_seconds, train_seconds);
-  if (timing_bodies > 0) fmt::print("train with 5-fold CV on {} bodies: {:.1f} s\n", timing_bodies, timing_seconds);
+  if (timing_bodies > 0)
+    fmt::print("train with 5-fold CV on {} bodies: {:.1f} s wall, {:.1f} s CPU over all threads\n", timing_bodies,
+               timing_seconds, timing_cpu);
   if (json_out) {
     report["measurements"] = per;
     report["tested"] = tested;

@@ -83,3 +83,36 @@ TEST(ShapeSpace, refuses_bad_input) {
 
 }  // namespace
 }  // namespace sartor::surrogate
+
+namespace sartor::surrogate {
+namespace {
+
+// Large sets go through the randomised SVD: it must agree with a full SVD.
+TEST(ShapeSpace, randomised_path_matches_a_full_svd_on_a_large_set) {
+  std::mt19937 rng(9);
+  std::normal_distribution<double> g(0, 1);
+  const int n = 700, p = 600, rank = 30;
+  Eigen::MatrixXd factors = Eigen::MatrixXd::NullaryExpr(n, rank, [&] { return g(rng); });
+  for (int k = 0; k < rank; ++k) factors.col(k) *= 50.0 * std::pow(0.8, k);  // decaying spectrum
+  const Eigen::MatrixXd loadings = Eigen::MatrixXd::NullaryExpr(rank, p, [&] { return g(rng); });
+  Eigen::MatrixXd rows = factors * loadings;
+  rows += Eigen::MatrixXd::NullaryExpr(n, p, [&] { return 0.01 * g(rng); });
+  const ShapeSpace s = fit_shape_space(rows, {.keep_variance = 0.99, .max_components = 25});
+
+  const Eigen::MatrixXd centred = rows.rowwise() - rows.colwise().mean();
+  Eigen::BDCSVD<Eigen::MatrixXd> full(centred, Eigen::ComputeThinV);
+  const Eigen::VectorXd var = full.singularValues().array().square() / double(n - 1);
+  double kept = 0;
+  int keep = 0;
+  while (kept / var.sum() < 0.99) kept += var[keep++];
+  ASSERT_EQ(s.components(), keep);
+  for (int k = 0; k < keep; ++k) EXPECT_NEAR(s.variances()[k], var[k], 1e-6 * var[0]) << k;
+  EXPECT_NEAR(s.explained_variance(), kept / var.sum(), 1e-9);
+  // The same subspace: the cosines of the principal angles are all 1.
+  const Eigen::VectorXd cosines =
+      Eigen::JacobiSVD<Eigen::MatrixXd>(s.basis().transpose() * full.matrixV().leftCols(keep)).singularValues();
+  EXPECT_GT(cosines.minCoeff(), 1 - 1e-6);
+}
+
+}  // namespace
+}  // namespace sartor::surrogate
