@@ -107,7 +107,16 @@ void run_generate(const GenerateArgs& args) {
     if (!s) throw InvalidInputError(fmt::format("{}: no {} surrogate in the file", args.surrogate, args.sex));
   }
 
-  const GenerateResult r = generate(*s, given, {.force = args.force});
+  GenerateResult r;
+  try {
+    r = generate(*s, given, {.force = args.force});
+  } catch (const InvalidInputError& e) {
+    // The library names its option; here the user's handle is the flag.
+    std::string msg = e.what();
+    const std::string lib = "(force to generate anyway)";
+    if (const auto at = msg.find(lib); at != std::string::npos) msg.replace(at, lib.size(), "(--force generates anyway)");
+    throw InvalidInputError(msg);
+  }
   for (const auto& w : r.warnings) log("warning: " + w + " (--force)");
   log(r.brief_report());
 
