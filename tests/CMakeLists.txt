@@ -46,12 +46,13 @@ sartor_test(scan_test
   modeling/scan/orient_test.cpp
   modeling/scan/process_scan_test.cpp)
 sartor_test(db_test db/database_test.cpp)
-sartor_test(surrogate_test surrogate/shape_space_test.cpp)
+sartor_test(surrogate_test surrogate/shape_space_test.cpp
+  surrogate/surrogate_test.cpp surrogate/cli_surrogate_test.cpp)
 sartor_test(cli_test cli/cli_test.cpp)
 sartor_test(measure_cli_test cli/measure_test.cpp)
 
 if(SARTOR_BUILD_BENCHMARKS)
-  foreach(b bench_synth bench_scan_prep bench_scan)
+  foreach(b bench_synth bench_scan_prep bench_scan bench_surrogate)
     add_executable(${b} bench/${b}.cpp)
     target_compile_options(${b} PRIVATE ${SARTOR_WARNINGS})
     target_link_libraries(${b} PRIVATE sartor_modeling sartor_db sartor_surrogate fmt::fmt
