@@ -98,10 +98,18 @@ set_target_properties(sartor_modeling PROPERTIES OUTPUT_NAME sartor_modeling POS
 # ---- db ---------------------------------------------------------------------
 add_library(sartor_db
   db/database.cpp
+  db/sha256.cpp
+  db/mesh_codec.cpp
+  db/schema.cpp
+  db/filter.cpp
+  db/store.cpp
+  db/query.cpp
+  db/ingest.cpp
 )
 add_library(sartor::db ALIAS sartor_db)
 target_compile_options(sartor_db PRIVATE ${SARTOR_WARNINGS})
-target_link_libraries(sartor_db PUBLIC sartor_modeling PRIVATE SQLite::SQLite3 fmt::fmt)
+target_link_libraries(sartor_db PUBLIC sartor_modeling PRIVATE SQLite::SQLite3 fmt::fmt draco::draco
+  Threads::Threads)
 set_target_properties(sartor_db PROPERTIES EXPORT_NAME db)
 
 # ---- surrogate --------------------------------------------------------------

@@ -1,0 +1,123 @@
+#include "db/schema.h"
+
+#include <fmt/format.h>
+
+#include <cstring>
+
+#include "db/store.h"
+#include "modeling/core/catalogue.h"
+#include "modeling/core/errors.h"
+
+namespace sartor::db {
+
+namespace {
+
+// Version 1. Subjects own everything else; deleting a subject deletes its rows.
+// A failed scan has no subject. Measurements are long (one row per subject and
+// name); measurements_wide pivots them.
+constexpr const char* kSchemaV1 = R"sql(
+CREATE TABLE subjects (
+  id          INTEGER PRIMARY KEY,
+  external_id TEXT NOT NULL UNIQUE,
+  sex         TEXT NOT NULL CHECK (sex IN ('female', 'male', 'unknown')),
+  age         REAL CHECK (age IS NULL OR age >= 0),
+  source      TEXT NOT NULL DEFAULT '',
+  created     TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%SZ', 'now'))
+);
+CREATE INDEX subjects_sex_age ON subjects(sex, age);
+
+CREATE TABLE scans (
+  id               INTEGER PRIMARY KEY,
+  subject_id       INTEGER UNIQUE REFERENCES subjects(id) ON DELETE CASCADE,
+  content_hash     TEXT NOT NULL UNIQUE,
+  file_name        TEXT NOT NULL,
+  point_count      INTEGER NOT NULL CHECK (point_count >= 0),
+  units            TEXT NOT NULL,
+  pipeline_version TEXT NOT NULL,
+  status           TEXT NOT NULL CHECK (status IN ('ok', 'failed')),
+  error            TEXT,
+  created          TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%SZ', 'now')),
+  CHECK ((status = 'ok' AND subject_id IS NOT NULL AND error IS NULL) OR
+         (status = 'failed' AND subject_id IS NULL AND error IS NOT NULL))
+);
+
+CREATE TABLE topologies (
+  version      INTEGER PRIMARY KEY,
+  name         TEXT NOT NULL,
+  vertex_count INTEGER NOT NULL CHECK (vertex_count > 0),
+  face_count   INTEGER NOT NULL CHECK (face_count > 0),
+  faces        BLOB NOT NULL,  -- face_count x 3 little-endian int32 vertex indices
+  faces_hash   TEXT NOT NULL   -- SHA-256 of faces
+);
+
+CREATE TABLE feature_models (
+  subject_id       INTEGER PRIMARY KEY REFERENCES subjects(id) ON DELETE CASCADE,
+  topology_version INTEGER NOT NULL REFERENCES topologies(version),
+  parameters       BLOB NOT NULL   -- FeatureModel::to_vector(), little-endian float64
+);
+
+CREATE TABLE measurements (
+  subject_id INTEGER NOT NULL REFERENCES subjects(id) ON DELETE CASCADE,
+  name       TEXT NOT NULL,
+  value      REAL NOT NULL,
+  PRIMARY KEY (subject_id, name)
+) WITHOUT ROWID;
+CREATE INDEX measurements_name_value ON measurements(name, value);
+
+CREATE TABLE meshes (
+  subject_id        INTEGER PRIMARY KEY REFERENCES subjects(id) ON DELETE CASCADE,
+  topology_version  INTEGER NOT NULL REFERENCES topologies(version),
+  positions         BLOB NOT NULL,  -- Draco point cloud, sequential coder (vertex order kept)
+  quantization_bits INTEGER NOT NULL,
+  max_error_mm      REAL NOT NULL CHECK (max_error_mm <= 0.5),
+  positions_hash    TEXT NOT NULL   -- SHA-256 of the decoded positions as float32
+);
+
+CREATE TABLE surrogates (
+  id             INTEGER PRIMARY KEY,
+  sex            TEXT NOT NULL CHECK (sex IN ('female', 'male', 'both')),
+  created        TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%SZ', 'now')),
+  model_json     TEXT NOT NULL CHECK (json_valid(model_json)),
+  cv_report_json TEXT CHECK (cv_report_json IS NULL OR json_valid(cv_report_json))
+);
+CREATE INDEX surrogates_sex_created ON surrogates(sex, created);
+)sql";
+
+}  // namespace
+
+const std::vector<Migration>& body_migrations() {
+  static const std::vector<Migration> migrations = {
+      {1, "bodies: subjects, scans, feature models, measurements, meshes, surrogates", kSchemaV1},
+  };
+  return migrations;
+}
+
+std::string wide_view_sql() {
+  std::string sql =
+      "DROP VIEW IF EXISTS measurements_wide;\n"
+      "CREATE VIEW measurements_wide AS SELECT s.id AS subject_id, s.external_id, s.sex, s.age";
+  for (const auto& m : modeling::builtin_catalogue().measurements) {
+    // Catalogue names are snake_case identifiers, so they are safe as column names.
+    SARTOR_ASSERT(!m.name.empty() && m.name.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_") ==
+                      std::string::npos,
+                  "catalogue name is not a plain identifier: " + m.name);
+    sql += fmt::format(",\n  max(CASE WHEN m.name = '{0}' THEN m.value END) AS {0}", m.name);
+  }
+  sql += "\nFROM subjects s LEFT JOIN measurements m ON m.subject_id = s.id GROUP BY s.id;\n";
+  return sql;
+}
+
+Database open_store(const std::filesystem::path& path, const OpenOptions& opts) {
+  Database db = Database::open(path, opts);
+  migrate(db, body_migrations());
+  if (!db.is_read_only()) {
+    Transaction tx(db);
+    // The view follows the catalogue compiled into this sartor.
+    db.exec(wide_view_sql());
+    store_template(db);
+    tx.commit();
+  }
+  return db;
+}
+
+}  // namespace sartor::db
