@@ -95,7 +95,12 @@ std::vector<Token> tokenize(const std::string& s) {
       t.text = op == "==" ? "=" : op == "!=" ? "<>" : op;
       i += op.size();
     } else if (c == '-' || c == '+') {
-      // A sign belongs to the number after it.
+      // A sign belongs to the number after it, and only where an operand may start.
+      const bool operand_may_start =
+          out.empty() || out.back().kind == Token::kOp || out.back().kind == Token::kOpen ||
+          out.back().kind == Token::kAnd || out.back().kind == Token::kOr || out.back().kind == Token::kNot;
+      if (!operand_may_start)
+        refuse(fmt::format("unknown token '{}' (arithmetic is not supported)", c), t.column);
       std::size_t j = i + 1;
       while (j < s.size() && std::isspace(static_cast<unsigned char>(s[j]))) ++j;
       if (j >= s.size() || !(std::isdigit(static_cast<unsigned char>(s[j])) || s[j] == '.'))
@@ -214,9 +219,12 @@ std::string node_sql(const Node& n, const std::function<std::string(const std::s
                      std::vector<double>& params) {
   switch (n.kind) {
     case Node::kOr:
-      return "(" + node_sql(*n.a, column, params) + " OR " + node_sql(*n.b, column, params) + ")";
-    case Node::kAnd:
-      return "(" + node_sql(*n.a, column, params) + " AND " + node_sql(*n.b, column, params) + ")";
+    case Node::kAnd: {
+      // Left before right: the parameters must follow the placeholders' order.
+      const std::string l = node_sql(*n.a, column, params);
+      const std::string r = node_sql(*n.b, column, params);
+      return "(" + l + (n.kind == Node::kOr ? " OR " : " AND ") + r + ")";
+    }
     case Node::kNot:
       return "(NOT " + node_sql(*n.a, column, params) + ")";
     case Node::kCompare: break;

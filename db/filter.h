@@ -39,8 +39,8 @@ class WhereClause {
 
  private:
   friend WhereClause parse_where(const std::string& text);
-  std::shared_ptr<const Node> root_;
-  std::vector<std::string> names_;
+  std::shared_ptr<const Node> root_{};
+  std::vector<std::string> names_{};
 };
 
 /// \brief Parse an expression (see the grammar above); "" parses to an empty clause.
@@ -51,10 +51,10 @@ WhereClause parse_where(const std::string& text);
 
 /// The bodies a query covers.
 struct BodyFilter {
-  std::optional<std::string> sex;  ///< "female", "male" or "unknown"; none: all
-  std::optional<double> age_min;   ///< years, inclusive
-  std::optional<double> age_max;   ///< years, inclusive
-  std::string where;               ///< a parse_where expression ("" for none)
+  std::optional<std::string> sex{};  ///< "female", "male" or "unknown"; none: all
+  std::optional<double> age_min{};   ///< years, inclusive
+  std::optional<double> age_max{};   ///< years, inclusive
+  std::string where{};               ///< a parse_where expression ("" for none)
 };
 
 /// \brief Parse "MIN:MAX" (either side may be empty) into an age range.

@@ -36,9 +36,9 @@ using ScanProcessor =
 /// What happened to one scan or body.
 struct IngestEvent {
   enum class Status { stored, skipped, failed };
-  std::string name;               ///< file name, or the synthetic subject's id
+  std::string name{};               ///< file name, or the synthetic subject's id
   Status status = Status::stored;
-  std::string message;            ///< why it was skipped or failed
+  std::string message{};            ///< why it was skipped or failed
   std::int64_t subject_id = 0;    ///< the stored (or already present) subject, 0 if none
   std::size_t mesh_bytes = 0;     ///< compressed mesh of a stored body
   bool recorded = false;          ///< a failure written to the scans table
@@ -47,7 +47,7 @@ struct IngestEvent {
 /// Totals of a run.
 struct IngestSummary {
   std::size_t stored = 0, skipped = 0, failed = 0;
-  std::vector<IngestEvent> failures;  ///< every failed item, in completion order
+  std::vector<IngestEvent> failures{};  ///< every failed item, in completion order
   std::size_t mesh_bytes = 0;         ///< compressed meshes of the stored bodies
   double seconds = 0;                 ///< wall time
 };
@@ -56,14 +56,14 @@ struct IngestSummary {
 struct IngestOptions {
   unsigned jobs = 0;               ///< worker threads; 0: one per hardware thread
   std::string sex = "unknown";     ///< recorded for every subject: female, male, unknown
-  std::optional<double> age;       ///< recorded for every subject, years
+  std::optional<double> age{};       ///< recorded for every subject, years
   /// External id of the subject: only with a single scan; "" uses the file stem (with
   /// the content hash's first 8 digits appended when the stem is already taken).
-  std::string subject;
+  std::string subject{};
   std::string pipeline_version = "process_scan";  ///< recorded with each scan
-  PositionCodecOptions mesh;       ///< mesh compression
+  PositionCodecOptions mesh{};       ///< mesh compression
   /// Called on the calling (writer) thread after each scan, for progress.
-  std::function<void(const IngestEvent&)> on_event;
+  std::function<void(const IngestEvent&)> on_event{};
 };
 
 /// \brief The scan files named by `inputs`: files as given, folders expanded to
@@ -89,10 +89,10 @@ struct PopulateOptions {
   /// Store the synthesised model itself (measured) instead of scanning it and
   /// processing the scan.
   bool direct = false;
-  ScanProcessor processor;       ///< the scan path's processor (required unless direct)
+  ScanProcessor processor{};       ///< the scan path's processor (required unless direct)
   std::string pipeline_version = "process_scan";  ///< recorded with each scan
-  PositionCodecOptions mesh;     ///< mesh compression
-  std::function<void(const IngestEvent&)> on_event;  ///< as IngestOptions::on_event
+  PositionCodecOptions mesh{};     ///< mesh compression
+  std::function<void(const IngestEvent&)> on_event{};  ///< as IngestOptions::on_event
 };
 
 /// \brief Sample people from the builtin ANSUR II summary (per sex), synthesise each

@@ -27,10 +27,10 @@ struct PositionCodecOptions {
 
 /// An encoded position array.
 struct EncodedPositions {
-  std::vector<std::uint8_t> blob;  ///< Draco point cloud bytes
+  std::vector<std::uint8_t> blob{};  ///< Draco point cloud bytes
   int quantization_bits = 0;       ///< Draco position bits used
   double max_error_mm = 0;         ///< measured largest vertex displacement, mm
-  std::string hash;                ///< SHA-256 (hex) of the decoded positions (positions_hash)
+  std::string hash{};                ///< SHA-256 (hex) of the decoded positions (positions_hash)
 };
 
 /// \brief Compress #V by 3 positions (mm) within opts.max_error_mm.

@@ -28,9 +28,9 @@ namespace sartor::db {
 
 /// Values of some measurements for the bodies of a filter.
 struct ValueTable {
-  std::vector<std::int64_t> ids;   ///< subject ids, ascending
-  std::vector<std::string> names;  ///< catalogue names, one per column
-  Eigen::MatrixXd values;          ///< #ids by #names, mm (degrees for angles)
+  std::vector<std::int64_t> ids{};   ///< subject ids, ascending
+  std::vector<std::string> names{};  ///< catalogue names, one per column
+  Eigen::MatrixXd values{};          ///< #ids by #names, mm (degrees for angles)
 };
 
 /// \brief The values of `names` (catalogue names) for every body of `filter` that
@@ -43,11 +43,11 @@ const std::vector<double>& default_percentiles();
 
 /// Descriptive statistics of one measurement.
 struct Stats {
-  std::string name;
+  std::string name{};
   std::size_t n = 0;
   double mean = 0, sd = 0;  ///< sd with n - 1 (0 for n < 2)
   double min = 0, max = 0;
-  std::vector<std::pair<double, double>> percentiles;  ///< (p in 0..100, value)
+  std::vector<std::pair<double, double>> percentiles{};  ///< (p in 0..100, value)
 };
 
 /// \brief Statistics of a sample; percentiles interpolate linearly between order
@@ -64,10 +64,10 @@ std::vector<Stats> stats(Database& db, const std::vector<std::string>& names,
 
 /// Counts in equal bins [lo_i, lo_i + bin), lo_i multiples of `bin`.
 struct Histogram {
-  std::string name;
+  std::string name{};
   double bin = 0;            ///< mm
-  std::vector<double> lo;    ///< bin starts, ascending, contiguous from min to max
-  std::vector<std::size_t> counts;
+  std::vector<double> lo{};    ///< bin starts, ascending, contiguous from min to max
+  std::vector<std::size_t> counts{};
   std::size_t n = 0;
 };
 
@@ -78,10 +78,10 @@ Histogram histogram(Database& db, const std::string& name, double bin, const Bod
 
 /// Counts of two measurements binned together.
 struct Crosstab {
-  std::string a, b;
+  std::string a, b{};
   double bin_a = 0, bin_b = 0;
-  std::vector<double> a_lo, b_lo;  ///< bin starts
-  Eigen::MatrixXi counts;          ///< #a_lo by #b_lo
+  std::vector<double> a_lo, b_lo{};  ///< bin starts
+  Eigen::MatrixXi counts{};          ///< #a_lo by #b_lo
   std::size_t n = 0;
 };
 
@@ -106,18 +106,18 @@ std::pair<SizeChartOptions, std::string> size_chart_preset(const std::string& na
 
 /// One size: the interval of each control dimension centred on a multiple of it.
 struct Size {
-  std::string label;  ///< centres in cm, "92/100" (primary/secondary)
+  std::string label{};  ///< centres in cm, "92/100" (primary/secondary)
   double primary_centre = 0, secondary_centre = 0;  ///< mm
   std::size_t count = 0;
   double share = 0;       ///< of the bodies in the chart
   bool in_cover = false;  ///< one of the fewest sizes reaching `cover`
-  std::vector<std::int64_t> members;
+  std::vector<std::int64_t> members{};
 };
 
 /// A size chart.
 struct SizeChart {
-  SizeChartOptions options;
-  std::vector<Size> sizes;       ///< by primary then secondary centre
+  SizeChartOptions options{};
+  std::vector<Size> sizes{};       ///< by primary then secondary centre
   std::size_t n = 0;             ///< bodies charted
   std::size_t cover_sizes = 0;   ///< how many sizes are in_cover
   double covered_share = 0;      ///< their share together
@@ -135,16 +135,16 @@ modeling::FeatureModel representative_model(Database& db, const Size& size);
 /// One neighbour.
 struct Neighbour {
   std::int64_t id = 0;
-  std::string external_id, sex;
+  std::string external_id, sex{};
   double distance = 0;          ///< in standard deviations (root of summed squares)
-  std::vector<double> values;   ///< the target measurements of this body
+  std::vector<double> values{};   ///< the target measurements of this body
 };
 
 /// The closest bodies to some target measurements.
 struct NearestResult {
-  std::vector<std::string> names;
-  std::vector<double> targets, sds;  ///< targets and the population's sd per name
-  std::vector<Neighbour> neighbours;  ///< closest first
+  std::vector<std::string> names{};
+  std::vector<double> targets, sds{};  ///< targets and the population's sd per name
+  std::vector<Neighbour> neighbours{};  ///< closest first
   std::size_t n = 0;                  ///< bodies searched
 };
 
@@ -156,8 +156,8 @@ NearestResult nearest(Database& db, const std::vector<std::pair<std::string, dou
 
 /// Rows of a read-only SQL query.
 struct SqlResult {
-  std::vector<std::string> columns;
-  std::vector<std::vector<nlohmann::json>> rows;  ///< null, integer, real or text (blobs: their size)
+  std::vector<std::string> columns{};
+  std::vector<std::vector<nlohmann::json>> rows{};  ///< null, integer, real or text (blobs: their size)
   bool truncated = false;  ///< more than max_rows rows
 };
 

@@ -26,39 +26,39 @@ namespace sartor::db {
 
 /// Who a body is.
 struct SubjectInfo {
-  std::string external_id;     ///< unique: the survey's id, a file stem, "synth-female-1-000003"
+  std::string external_id{};     ///< unique: the survey's id, a file stem, "synth-female-1-000003"
   std::string sex = "unknown"; ///< "female", "male" or "unknown"
-  std::optional<double> age;   ///< years
-  std::string source;          ///< where it came from ("scan", "populate --direct", ...)
+  std::optional<double> age{};   ///< years
+  std::string source{};          ///< where it came from ("scan", "populate --direct", ...)
 };
 
 /// Where a body came from.
 struct ScanInfo {
-  std::string content_hash;      ///< SHA-256 (hex) of the scan file's bytes: unique
-  std::string file_name;         ///< file name (no folder) or a description
+  std::string content_hash{};      ///< SHA-256 (hex) of the scan file's bytes: unique
+  std::string file_name{};         ///< file name (no folder) or a description
   std::int64_t point_count = 0;  ///< points in the scan
   std::string units = "mm";      ///< the scan file's units as detected
-  std::string pipeline_version;  ///< "sartor 0.1.0 process_scan", ...
+  std::string pipeline_version{};  ///< "sartor 0.1.0 process_scan", ...
 };
 
 /// One body to store.
 struct NewBody {
-  SubjectInfo subject;
-  ScanInfo scan;
-  modeling::FeatureModel model;         ///< of the builtin topology
-  modeling::Measurements measurements;  ///< catalogue order; NaN values are not stored
-  modeling::Points vertices;            ///< #V by 3 mesh positions (mm) on the builtin template
+  SubjectInfo subject{};
+  ScanInfo scan{};
+  modeling::FeatureModel model{};         ///< of the builtin topology
+  modeling::Measurements measurements{};  ///< catalogue order; NaN values are not stored
+  modeling::Points vertices{};            ///< #V by 3 mesh positions (mm) on the builtin template
 };
 
 /// A body with its blobs made, ready to insert (making them is the costly part, so
 /// workers do it off the writer thread).
 struct PreparedBody {
-  SubjectInfo subject;
-  ScanInfo scan;
+  SubjectInfo subject{};
+  ScanInfo scan{};
   int topology_version = 0;
-  std::vector<std::uint8_t> parameters;  ///< the model's vector, float64 little-endian
-  std::vector<std::pair<std::string, double>> measurements;  ///< finite values only
-  EncodedPositions mesh;
+  std::vector<std::uint8_t> parameters{};  ///< the model's vector, float64 little-endian
+  std::vector<std::pair<std::string, double>> measurements{};  ///< finite values only
+  EncodedPositions mesh{};
 };
 
 /// \brief Check a body and make its blobs. Thread-safe; touches no database.
@@ -85,11 +85,11 @@ bool record_failed_scan(Database& db, const ScanInfo& scan, const std::string& e
 /// A row of the scans table.
 struct ScanRecord {
   std::int64_t id = 0;
-  std::optional<std::int64_t> subject_id;  ///< the body it gave (ok scans)
-  ScanInfo info;
-  std::string status;  ///< "ok" or "failed"
-  std::string error;   ///< why it failed ("" when ok)
-  std::string created; ///< ISO 8601 UTC
+  std::optional<std::int64_t> subject_id{};  ///< the body it gave (ok scans)
+  ScanInfo info{};
+  std::string status{};  ///< "ok" or "failed"
+  std::string error{};   ///< why it failed ("" when ok)
+  std::string created{}; ///< ISO 8601 UTC
 };
 
 /// The scan stored under a content hash, if any.
@@ -101,11 +101,11 @@ std::vector<ScanRecord> list_scans(Database& db, const std::string& status = "")
 /// A body read back.
 struct StoredBody {
   std::int64_t id = 0;
-  SubjectInfo subject;
-  std::optional<ScanRecord> scan;
-  modeling::FeatureModel model;
-  modeling::Measurements measurements;  ///< catalogue order; NaN where none is stored
-  modeling::TriMesh mesh;               ///< template faces, decoded positions (hash checked)
+  SubjectInfo subject{};
+  std::optional<ScanRecord> scan{};
+  modeling::FeatureModel model{};
+  modeling::Measurements measurements{};  ///< catalogue order; NaN where none is stored
+  modeling::TriMesh mesh{};               ///< template faces, decoded positions (hash checked)
   double mesh_max_error_mm = 0;         ///< quantisation error bound recorded at encoding
   std::size_t mesh_bytes = 0;           ///< size of the stored blob
 };
@@ -122,7 +122,7 @@ std::int64_t resolve_subject(Database& db, const std::string& ref);
 /// One row of list_bodies.
 struct BodySummary {
   std::int64_t id = 0;
-  SubjectInfo subject;
+  SubjectInfo subject{};
 };
 
 /// \brief The bodies matching a filter, by id.
@@ -140,10 +140,10 @@ void store_template(Database& db);
 /// A stored surrogate model.
 struct SurrogateRecord {
   std::int64_t id = 0;
-  std::string sex;             ///< "female", "male" or "both"
-  std::string created;         ///< ISO 8601 UTC
-  std::string model_json;      ///< the surrogate, as its own JSON text
-  std::string cv_report_json;  ///< its cross-validation report ("" when none)
+  std::string sex{};             ///< "female", "male" or "both"
+  std::string created{};         ///< ISO 8601 UTC
+  std::string model_json{};      ///< the surrogate, as its own JSON text
+  std::string cv_report_json{};  ///< its cross-validation report ("" when none)
 };
 
 /// \brief Store a surrogate (JSON texts kept verbatim). \return its id
