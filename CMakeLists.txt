@@ -130,6 +130,15 @@ add_executable(sartor
   cli/cmd_scan_sim.cpp
   cli/cmd_export.cpp
   cli/cmd_population_summary.cpp
+  cli/db_common.cpp
+  cli/cmd_ingest.cpp
+  cli/cmd_populate.cpp
+  cli/cmd_stats.cpp
+  cli/cmd_hist.cpp
+  cli/cmd_crosstab.cpp
+  cli/cmd_sizes.cpp
+  cli/cmd_nearest.cpp
+  cli/cmd_sql.cpp
 )
 target_compile_options(sartor PRIVATE ${SARTOR_WARNINGS})
 target_compile_definitions(sartor PRIVATE SARTOR_VERSION="${PROJECT_VERSION}")

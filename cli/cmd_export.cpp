@@ -1,6 +1,7 @@
-// sartor export MODEL.model.json --format glb|obj|ply|stl|json|csv|smis|vit|freesewing
-// -o OUT: a body as a mesh, or its measurements as JSON, CSV or a pattern program's
-// measurement file.
+// sartor export MODEL.model.json | ID --db FILE --format
+// glb|obj|ply|stl|json|csv|smis|vit|freesewing -o OUT: a body as a mesh, or its
+// measurements as JSON, CSV or a pattern program's measurement file. From a
+// database the stored mesh (decoded, hash checked) and measurements are exported.
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
@@ -10,9 +11,12 @@
 #include <functional>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "cli/common.h"
+#include "db/schema.h"
+#include "db/store.h"
 #include "modeling/body/build_mesh.h"
 #include "modeling/body/measure.h"
 #include "modeling/core/catalogue.h"
@@ -29,7 +33,8 @@ namespace fs = std::filesystem;
 using namespace sartor::modeling;
 
 struct ExportArgs {
-  std::string body;     // what to export: a *.model.json file (later also a database id)
+  std::string body;     // what to export: a *.model.json file, or with --db an id or external id
+  std::string db;       // database file ("" for a model file)
   std::string format;   // one of kFormats; "" to take it from the output's extension
   std::string output;   // file to write; "-" for stdout (text formats)
   std::string unit = "mm";  // unit of .smis / .vit files
@@ -43,11 +48,13 @@ bool is_mesh_format(const std::string& f) { return f == "glb" || f == "obj" || f
 // A body to export and a name for it.
 struct LoadedBody {
   FeatureModel model;
-  std::string id;  // file stem, or the database id
+  std::string id;  // file stem, or the database's external id
+  std::string sex = "unknown";
+  std::optional<TriMesh> mesh;              // stored mesh (database); else built from the model
+  std::optional<Measurements> measurements; // stored values (database); else measured
 };
 
-// Where bodies come from. Only model files for now; a database lookup (an id
-// instead of a path) slots in here without touching the writers below.
+// Where bodies come from: a model file, or a database (an id or external id).
 using BodyLoader = std::function<LoadedBody(const std::string& ref)>;
 
 LoadedBody load_model_file(const std::string& ref) {
@@ -65,9 +72,20 @@ LoadedBody load_model_file(const std::string& ref) {
   return b;
 }
 
-BodyLoader loader_for(const std::string& ref) {
-  (void)ref;
-  return load_model_file;
+BodyLoader loader_for(const ExportArgs& args) {
+  if (args.db.empty()) return load_model_file;
+  const std::string file = args.db;
+  return [file](const std::string& ref) {
+    auto database = db::open_store(file, {.read_only = true});
+    db::StoredBody stored = db::load_body(database, db::resolve_subject(database, ref));
+    LoadedBody b;
+    b.model = std::move(stored.model);
+    b.id = stored.subject.external_id;
+    b.sex = stored.subject.sex;
+    b.mesh = std::move(stored.mesh);
+    b.measurements = std::move(stored.measurements);
+    return b;
+  };
 }
 
 std::string lower_extension(const fs::path& p) {
@@ -116,25 +134,28 @@ void run_export(const ExportArgs& args) {
   const std::string format = resolve_format(args);
   if (is_mesh_format(format) && args.output == "-")
     throw InvalidInputError("--format " + format + " writes a file; give -o FILE." + format);
-  const LoadedBody body = loader_for(args.body)(args.body);
+  const LoadedBody body = loader_for(args)(args.body);
 
   if (is_mesh_format(format)) {
-    const TriMesh mesh = build_mesh(body.model);
+    const TriMesh mesh = body.mesh ? *body.mesh : build_mesh(body.model);
     write_mesh(args.output, mesh);
     log(fmt::format("wrote {}: {} vertices, {} triangles", args.output, mesh.vertices.rows(),
                     mesh.faces.rows()));
     return;
   }
 
-  const BodyMeasurement measured = measure(body.model);
+  BodyMeasurement measured;
+  if (body.measurements) measured.values = *body.measurements;
+  else measured = measure(body.model);
   MeasurementFileOptions file_opts;
   file_opts.unit = args.unit;
   file_opts.given_name = body.id;
+  if (body.sex == "female" || body.sex == "male") file_opts.gender = body.sex;
   std::string text;
   if (format == "json") {
     nlohmann::json doc = measurements_to_json(measured);
     doc["id"] = body.id;
-    doc["source"] = args.body;
+    doc["source"] = args.db.empty() ? args.body : args.db;
     text = doc.dump(1) + "\n";
   } else if (format == "csv") {
     text = measurements_csv(measured.values);
@@ -159,7 +180,9 @@ void register_export(CLI::App& app) {
       "export",
       "Export a body: its mesh (glb, obj, ply, stl) or its measurements (json, csv, Seamly2D "
       "smis, Valentina vit, FreeSewing JSON)");
-  cmd->add_option("body", args->body, "Feature model file (*.model.json)")->required();
+  cmd->add_option("body", args->body, "Feature model file (*.model.json), or with --db a body id or external id")
+      ->required();
+  cmd->add_option("--db", args->db, "Database to export the body from");
   cmd->add_option("--format,-f", args->format, "Output format (default: from -o's extension)")
       ->check(CLI::IsMember(kFormats));
   cmd->add_option("-o,--output", args->output, "File to write ('-': stdout, for text formats)")
