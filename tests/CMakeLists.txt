@@ -47,7 +47,7 @@ sartor_test(scan_test
 sartor_test(db_test db/database_test.cpp db/store_test.cpp db/filter_test.cpp db/query_test.cpp
   db/ingest_test.cpp)
 sartor_test(surrogate_test surrogate/shape_space_test.cpp)
-sartor_test(cli_test cli/cli_test.cpp)
+sartor_test(cli_test cli/cli_test.cpp cli/db_cli_test.cpp)
 
 if(SARTOR_BUILD_BENCHMARKS)
   foreach(b bench_synth bench_scan_prep)
