@@ -4,6 +4,8 @@
 // reason. Exit 1 when any scan failed.
 #include <fmt/format.h>
 
+#include <unistd.h>
+
 #include <memory>
 #include <string>
 #include <vector>
@@ -40,8 +42,14 @@ void run_ingest(const IngestArgs& args) {
   opts.subject = args.subject;
   if (args.age >= 0) opts.age = args.age;
   opts.pipeline_version = std::string("sartor ") + SARTOR_VERSION + " process_scan";
+  std::size_t done = 0;
+  // Without a terminal there is no bar: a line every tenth instead.
+  const bool is_tty = ::isatty(2);
   opts.on_event = [&](const db::IngestEvent& e) {
     progress.tick();
+    ++done;
+    if (!is_tty && files.size() >= 100 && done % (files.size() / 10) == 0)
+      log(fmt::format("ingest: {}/{}", done, files.size()));
     if (e.status == db::IngestEvent::Status::failed) log(fmt::format("failed: {}: {}", e.name, e.message));
   };
   const db::IngestSummary s = db::ingest_scans(

@@ -4,6 +4,8 @@
 // streaming into the database.
 #include <fmt/format.h>
 
+#include <unistd.h>
+
 #include <memory>
 #include <string>
 
@@ -46,9 +48,14 @@ void run_populate(const PopulateArgs& args) {
     return modeling::process_scan(points, {}, name);
   };
   opts.pipeline_version = std::string("sartor ") + SARTOR_VERSION + " process_scan";
-  std::size_t shown = 0;
+  std::size_t shown = 0, done = 0;
+  // Without a terminal there is no bar: a line every tenth instead.
+  const bool is_tty = ::isatty(2);
   opts.on_event = [&](const db::IngestEvent& e) {
     progress.tick();
+    ++done;
+    if (!is_tty && args.count >= 100 && done % std::size_t(args.count / 10) == 0)
+      log(fmt::format("populate: {}/{}", done, args.count));
     // One line per failure up to ten, so a broken pipeline does not flood stderr.
     if (e.status == db::IngestEvent::Status::failed && shown++ < 10) log("failed: " + e.message);
   };

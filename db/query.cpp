@@ -27,33 +27,21 @@ double nan() { return std::nan(""); }
 ValueTable fetch_values(Database& db, const std::vector<std::string>& names, const BodyFilter& filter) {
   for (const auto& n : names) check_name(n);
   const WhereClause w = parse_where(filter.where);
-  // Join aliases: the selected names first, then names only the filter uses.
-  std::vector<std::string> joined = names;
-  for (const auto& n : w.names())
-    if (std::find(joined.begin(), joined.end(), n) == joined.end()) joined.push_back(n);
   std::vector<double> numbers;
-  const std::string cond = w.to_sql(
-      [&](const std::string& n) {
-        if (n == "age") return std::string("s.age");
-        const auto it = std::find(joined.begin(), joined.end(), n);
-        return fmt::format("v{}.value", it - joined.begin());
-      },
-      numbers);
-  int p = 1;
-  std::string sql = "SELECT s.id";
-  for (std::size_t k = 0; k < names.size(); ++k) sql += fmt::format(", v{}.value", k);
-  sql += " FROM subjects s";
-  for (std::size_t k = 0; k < joined.size(); ++k, ++p)
-    sql += fmt::format(" JOIN measurements v{0} ON v{0}.subject_id = s.id AND v{0}.name = ?{1}", k, p);
-  sql += fmt::format(" WHERE (?{0} IS NULL OR s.sex = ?{0}) AND (?{1} IS NULL OR s.age >= ?{1}) AND "
-                     "(?{2} IS NULL OR s.age <= ?{2}) AND {3} ORDER BY s.id",
-                     p, p + 1, p + 2, cond);
+  // Names are catalogue identifiers (checked above and by the parser), so they are
+  // safe as column names; every value the user typed is a bound parameter.
+  const std::string cond = w.to_sql([](const std::string& n) { return "x." + n; }, numbers);
+  std::string sql = "SELECT x.subject_id";
+  for (const auto& n : names) sql += ", x." + n;
+  sql += " FROM measurement_matrix x WHERE (?1 IS NULL OR x.sex = ?1) AND (?2 IS NULL OR x.age >= ?2) AND "
+         "(?3 IS NULL OR x.age <= ?3)";
+  for (const auto& n : names) sql += " AND x." + n + " IS NOT NULL";
+  sql += " AND " + cond + " ORDER BY x.subject_id";
   Statement q = db.prepare(sql);
-  for (std::size_t k = 0; k < joined.size(); ++k) q.bind(int(k) + 1, joined[k]);
-  if (filter.sex) q.bind(p, *filter.sex);
-  if (filter.age_min) q.bind(p + 1, *filter.age_min);
-  if (filter.age_max) q.bind(p + 2, *filter.age_max);
-  for (std::size_t k = 0; k < numbers.size(); ++k) q.bind(p + 3 + int(k), numbers[k]);
+  if (filter.sex) q.bind(1, *filter.sex);
+  if (filter.age_min) q.bind(2, *filter.age_min);
+  if (filter.age_max) q.bind(3, *filter.age_max);
+  for (std::size_t k = 0; k < numbers.size(); ++k) q.bind(4 + int(k), numbers[k]);
   ValueTable t;
   t.names = names;
   std::vector<double> flat;

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <cstring>
+#include <set>
 
 #include "db/store.h"
 #include "modeling/core/catalogue.h"
@@ -64,6 +65,16 @@ CREATE TABLE measurements (
 ) WITHOUT ROWID;
 CREATE INDEX measurements_name_value ON measurements(name, value);
 
+-- The same values one row per subject (plus its sex and age), one REAL column per
+-- catalogue name (added by open_store from the compiled catalogue): what the
+-- queries scan, since one pass over it beats joining the long table once per name.
+-- Written in the same transaction as the long rows, which stay the record.
+CREATE TABLE measurement_matrix (
+  subject_id INTEGER PRIMARY KEY REFERENCES subjects(id) ON DELETE CASCADE,
+  sex        TEXT NOT NULL,
+  age        REAL
+);
+
 CREATE TABLE meshes (
   subject_id        INTEGER PRIMARY KEY REFERENCES subjects(id) ON DELETE CASCADE,
   topology_version  INTEGER NOT NULL REFERENCES topologies(version),
@@ -92,27 +103,67 @@ const std::vector<Migration>& body_migrations() {
   return migrations;
 }
 
+namespace {
+void check_identifier(const std::string& name) {
+  // Catalogue names are snake_case identifiers, so they are safe as column names.
+  SARTOR_ASSERT(!name.empty() && name.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_") ==
+                                     std::string::npos,
+                "catalogue name is not a plain identifier: " + name);
+}
+
+// Add a measurement_matrix column for every catalogue name it lacks, filled from
+// the long table (a catalogue that grew since the file was written).
+void sync_matrix_columns(Database& db) {
+  std::set<std::string> have;
+  {
+    Statement q = db.prepare("SELECT name FROM pragma_table_info('measurement_matrix')");
+    while (q.step()) have.insert(q.column_text(0));
+  }
+  for (const auto& m : modeling::builtin_catalogue().measurements) {
+    check_identifier(m.name);
+    if (have.count(m.name)) continue;
+    db.exec(fmt::format("ALTER TABLE measurement_matrix ADD COLUMN {} REAL", m.name));
+    Statement fill = db.prepare(fmt::format(
+        "UPDATE measurement_matrix SET {} = (SELECT value FROM measurements WHERE subject_id = "
+        "measurement_matrix.subject_id AND name = ?)",
+        m.name));
+    fill.bind(1, m.name);
+    fill.step();
+  }
+}
+}  // namespace
+
 std::string wide_view_sql() {
   std::string sql =
       "DROP VIEW IF EXISTS measurements_wide;\n"
       "CREATE VIEW measurements_wide AS SELECT s.id AS subject_id, s.external_id, s.sex, s.age";
   for (const auto& m : modeling::builtin_catalogue().measurements) {
-    // Catalogue names are snake_case identifiers, so they are safe as column names.
-    SARTOR_ASSERT(!m.name.empty() && m.name.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_") ==
-                      std::string::npos,
-                  "catalogue name is not a plain identifier: " + m.name);
-    sql += fmt::format(",\n  max(CASE WHEN m.name = '{0}' THEN m.value END) AS {0}", m.name);
+    check_identifier(m.name);
+    sql += fmt::format(", x.{}", m.name);
   }
-  sql += "\nFROM subjects s LEFT JOIN measurements m ON m.subject_id = s.id GROUP BY s.id;\n";
+  sql += "\nFROM subjects s LEFT JOIN measurement_matrix x ON x.subject_id = s.id;\n";
   return sql;
 }
 
 Database open_store(const std::filesystem::path& path, const OpenOptions& opts) {
   Database db = Database::open(path, opts);
   migrate(db, body_migrations());
-  if (!db.is_read_only()) {
+  // Queries scan whole tables; memory-mapped reads spare a system call per page.
+  db.exec("PRAGMA mmap_size = 1073741824");
+  if (db.is_read_only()) {
+    // A reader cannot add the columns of measurements newer than the file.
+    std::set<std::string> have;
+    Statement q = db.prepare("SELECT name FROM pragma_table_info('measurement_matrix')");
+    while (q.step()) have.insert(q.column_text(0));
+    for (const auto& m : modeling::builtin_catalogue().measurements)
+      if (!have.count(m.name))
+        throw IoError(fmt::format("{}: written with an older measurement catalogue (no column {}); run a writing "
+                                  "command (sartor ingest or populate) on it once to add the new measurements",
+                                  db.name(), m.name));
+  } else {
     Transaction tx(db);
-    // The view follows the catalogue compiled into this sartor.
+    // The matrix and the view follow the catalogue compiled into this sartor.
+    sync_matrix_columns(db);
     db.exec(wide_view_sql());
     store_template(db);
     tx.commit();

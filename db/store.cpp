@@ -180,6 +180,20 @@ std::int64_t insert_body(Database& db, const PreparedBody& body) {
     m.bind(1, id).bind(2, name).bind(3, value);
     m.step();
   }
+  {
+    // The matrix row: every catalogue column, NULL where no value is stored.
+    const auto& cat = builtin_catalogue();
+    std::string cols = "subject_id, sex, age", marks = "?, ?, ?";
+    for (const auto& spec : cat.measurements) {
+      cols += ", " + spec.name;
+      marks += ", ?";
+    }
+    Statement x = db.prepare(fmt::format("INSERT INTO measurement_matrix({}) VALUES ({})", cols, marks));
+    x.bind(1, id).bind(2, body.subject.sex);
+    if (body.subject.age) x.bind(3, *body.subject.age);
+    for (const auto& [name, value] : body.measurements) x.bind(4 + cat.index(name), value);
+    x.step();
+  }
   Statement mesh = db.prepare(
       "INSERT INTO meshes(subject_id, topology_version, positions, quantization_bits, "
       "max_error_mm, positions_hash) VALUES (?, ?, ?, ?, ?, ?)");
@@ -309,32 +323,17 @@ StoredBody load_body(Database& db, std::int64_t id) {
 
 std::vector<BodySummary> list_bodies(Database& db, const BodyFilter& filter) {
   const WhereClause w = parse_where(filter.where);
-  const std::vector<std::string>& names = w.names();
   std::vector<double> numbers;
-  const std::string cond = w.to_sql(
-      [&](const std::string& n) {
-        if (n == "age") return std::string("s.age");
-        const auto it = std::find(names.begin(), names.end(), n);
-        return fmt::format("v{}.value", it - names.begin());
-      },
-      numbers);
-  // Numbered parameters: ?1..?k the names, then sex and the age range; the
-  // expression's own "?"s number on from there.
-  int p = 1;
-  std::string sql = "SELECT s.id, s.external_id, s.sex, s.age, s.source FROM subjects s";
-  for (std::size_t k = 0; k < names.size(); ++k, ++p)
-    sql += fmt::format(" JOIN measurements v{0} ON v{0}.subject_id = s.id AND v{0}.name = ?{1}", k, p);
-  sql += fmt::format(" WHERE (?{0} IS NULL OR s.sex = ?{0}) AND (?{1} IS NULL OR s.age >= ?{1}) AND "
-                     "(?{2} IS NULL OR s.age <= ?{2}) AND ",
-                     p, p + 1, p + 2);
-  const int first_number = p + 3;
-  sql += cond + " ORDER BY s.id";
-  Statement q = db.prepare(sql);
-  for (std::size_t k = 0; k < names.size(); ++k) q.bind(int(k) + 1, names[k]);
-  if (filter.sex) q.bind(p, *filter.sex);
-  if (filter.age_min) q.bind(p + 1, *filter.age_min);
-  if (filter.age_max) q.bind(p + 2, *filter.age_max);
-  for (std::size_t k = 0; k < numbers.size(); ++k) q.bind(first_number + int(k), numbers[k]);
+  // Names are catalogue identifiers (checked by the parser): safe as columns.
+  const std::string cond = w.to_sql([](const std::string& n) { return "x." + n; }, numbers);
+  Statement q = db.prepare(
+      "SELECT s.id, s.external_id, s.sex, s.age, s.source FROM subjects s JOIN measurement_matrix x ON "
+      "x.subject_id = s.id WHERE (?1 IS NULL OR s.sex = ?1) AND (?2 IS NULL OR s.age >= ?2) AND "
+      "(?3 IS NULL OR s.age <= ?3) AND " + cond + " ORDER BY s.id");
+  if (filter.sex) q.bind(1, *filter.sex);
+  if (filter.age_min) q.bind(2, *filter.age_min);
+  if (filter.age_max) q.bind(3, *filter.age_max);
+  for (std::size_t k = 0; k < numbers.size(); ++k) q.bind(4 + int(k), numbers[k]);
   std::vector<BodySummary> out;
   while (q.step()) {
     BodySummary s;

@@ -58,12 +58,22 @@ void fill(const fs::path& file, int n) {
   Transaction tx(db);
   Statement s = db.prepare("INSERT INTO subjects(external_id, sex, age, source) VALUES (?, ?, ?, 'bench')");
   Statement m = db.prepare("INSERT INTO measurements(subject_id, name, value) VALUES (?, ?, ?)");
+  // The matrix row as insert_body writes it.
+  std::string cols = "subject_id, sex, age", marks = "?, ?, ?";
+  for (const auto& spec : cat.measurements) {
+    cols += ", " + spec.name;
+    marks += ", ?";
+  }
+  Statement x = db.prepare(fmt::format("INSERT INTO measurement_matrix({}) VALUES ({})", cols, marks));
   for (int i = 0; i < n; ++i) {
     s.reset();
     s.bind(1, fmt::format("bench-{:07d}", i)).bind(2, i % 2 ? "male" : "female").bind(3, 18.0 + (i % 45));
     s.step();
     const std::int64_t id = db.last_insert_rowid();
     const double scale = 1 + 0.05 * g(rng) + (i % 2 ? 0.06 : 0);
+    x.reset();
+    x.bind(1, id).bind(2, i % 2 ? "male" : "female").bind(3, 18.0 + (i % 45));
+    int col = 4;
     for (const auto& spec : cat.measurements) {
       // Rough magnitudes by kind; only the row count matters here.
       const double base = spec.kind == sartor::modeling::MeasurementKind::height ? 1000
@@ -78,7 +88,9 @@ void fill(const fs::path& file, int n) {
       m.reset();
       m.bind(1, id).bind(2, spec.name).bind(3, v);
       m.step();
+      x.bind(col++, v);
     }
+    x.step();
   }
   tx.commit();
   db.exec("ANALYZE");
@@ -138,11 +150,8 @@ int main(int argc, char** argv) {
        [](Database& db) { size_chart(db, size_chart_preset("womens-dress").first, {.sex = "female"}); }},
       {"nearest --bust-girth 920 --waist-girth 740 --hip-girth 1000 -k 5",
        [](Database& db) { nearest(db, {{"bust_girth", 920}, {"waist_girth", 740}, {"hip_girth", 1000}}, 5); }},
-      {"sql \"SELECT sex, count(*), avg(value) FROM measurements WHERE name = 'stature' GROUP BY sex\"",
-       [](Database& db) {
-         run_readonly_sql(db, "SELECT s.sex, count(*), avg(m.value) FROM measurements m JOIN subjects s ON "
-                              "s.id = m.subject_id WHERE m.name = 'stature' GROUP BY s.sex");
-       }},
+      {"sql \"SELECT sex, count(*), avg(stature) FROM measurements_wide GROUP BY sex\"",
+       [](Database& db) { run_readonly_sql(db, "SELECT sex, count(*), avg(stature) FROM measurements_wide GROUP BY sex"); }},
   };
   fmt::print("{:>9}  {}\n", "median ms", "query (open + run, read-only)");
   for (const auto& q : queries) {

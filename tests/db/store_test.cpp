@@ -106,7 +106,7 @@ TEST(Store, a_failed_insert_leaves_nothing_behind) {
   auto db = open_store(":memory:", {.create = true});
   add_body(db, body_with("p-1", "female", 30, {}));
   const auto before = std::vector<std::int64_t>{count(db, "subjects"), count(db, "scans"), count(db, "measurements"),
-                                                count(db, "meshes"), count(db, "feature_models")};
+                                                count(db, "meshes"), count(db, "feature_models"), count(db, "measurement_matrix")};
   // Same subject id, new scan: refused before anything is written.
   NewBody dup = body_with("p-1", "female", 30, {});
   dup.scan.content_hash = "other";
@@ -121,7 +121,8 @@ TEST(Store, a_failed_insert_leaves_nothing_behind) {
   p.mesh.max_error_mm = 2.0;  // violates CHECK (max_error_mm <= 0.5)
   EXPECT_THROW(insert_body(db, p), IoError);
   const auto after = std::vector<std::int64_t>{count(db, "subjects"), count(db, "scans"), count(db, "measurements"),
-                                               count(db, "meshes"), count(db, "feature_models")};
+                                               count(db, "meshes"), count(db, "feature_models"),
+                                               count(db, "measurement_matrix")};
   EXPECT_EQ(before, after);
   EXPECT_FALSE(db.in_transaction());
 }
@@ -227,6 +228,22 @@ TEST(Store, refuses_a_newer_database_and_migrates_a_file_once) {
     db.exec("INSERT INTO schema_version(version, name) VALUES (99, 'future')");
   }
   EXPECT_TRUE(test::throws_with<IoError>([&] { open_store(file); }, {"bodies.sartor", "newer"}));
+}
+
+TEST(Store, adds_matrix_columns_for_a_grown_catalogue) {
+  const fs::path file = test::scratch_dir() / "old.sartor";
+  {
+    auto db = open_store(file, {.create = true});
+    add_body(db, body_with("p-1", "female", 30, {{"hip_girth", 1012.5}}));
+    // As if the file came from a sartor whose catalogue had no hip_girth.
+    db.exec("DROP VIEW measurements_wide; ALTER TABLE measurement_matrix DROP COLUMN hip_girth");
+  }
+  EXPECT_TRUE(test::throws_with<IoError>([&] { open_store(file, {.read_only = true}); }, {"old.sartor", "hip_girth"}));
+  { auto db = open_store(file); }  // a writer adds the column from the long rows
+  auto db = open_store(file, {.read_only = true});
+  Statement q = db.prepare("SELECT hip_girth FROM measurements_wide");
+  ASSERT_TRUE(q.step());
+  EXPECT_DOUBLE_EQ(q.column_double(0), 1012.5);
 }
 
 }  // namespace
