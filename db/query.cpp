@@ -24,7 +24,8 @@ double nan() { return std::nan(""); }
 
 }  // namespace
 
-ValueTable fetch_values(Database& db, const std::vector<std::string>& names, const BodyFilter& filter) {
+namespace {
+ValueTable fetch(Database& db, const std::vector<std::string>& names, const BodyFilter& filter, bool require_all) {
   for (const auto& n : names) check_name(n);
   const WhereClause w = parse_where(filter.where);
   std::vector<double> numbers;
@@ -35,7 +36,8 @@ ValueTable fetch_values(Database& db, const std::vector<std::string>& names, con
   for (const auto& n : names) sql += ", x." + n;
   sql += " FROM measurement_matrix x WHERE (?1 IS NULL OR x.sex = ?1) AND (?2 IS NULL OR x.age >= ?2) AND "
          "(?3 IS NULL OR x.age <= ?3)";
-  for (const auto& n : names) sql += " AND x." + n + " IS NOT NULL";
+  if (require_all)
+    for (const auto& n : names) sql += " AND x." + n + " IS NOT NULL";
   sql += " AND " + cond + " ORDER BY x.subject_id";
   Statement q = db.prepare(sql);
   if (filter.sex) q.bind(1, *filter.sex);
@@ -47,13 +49,23 @@ ValueTable fetch_values(Database& db, const std::vector<std::string>& names, con
   std::vector<double> flat;
   while (q.step()) {
     t.ids.push_back(q.column_int64(0));
-    for (std::size_t k = 0; k < names.size(); ++k) flat.push_back(q.column_double(int(k) + 1));
+    for (std::size_t k = 0; k < names.size(); ++k)
+      flat.push_back(q.column_is_null(int(k) + 1) ? nan() : q.column_double(int(k) + 1));
   }
   t.values.resize(Eigen::Index(t.ids.size()), Eigen::Index(names.size()));
   for (std::size_t r = 0; r < t.ids.size(); ++r)
     for (std::size_t k = 0; k < names.size(); ++k)
       t.values(Eigen::Index(r), Eigen::Index(k)) = flat[r * names.size() + k];
   return t;
+}
+}  // namespace
+
+ValueTable fetch_values(Database& db, const std::vector<std::string>& names, const BodyFilter& filter) {
+  return fetch(db, names, filter, true);
+}
+
+ValueTable fetch_values_with_gaps(Database& db, const std::vector<std::string>& names, const BodyFilter& filter) {
+  return fetch(db, names, filter, false);
 }
 
 const std::vector<double>& default_percentiles() {
@@ -92,11 +104,15 @@ Stats describe(const std::string& name, std::vector<double> values, const std::v
 std::vector<Stats> stats(Database& db, const std::vector<std::string>& names, const BodyFilter& filter,
                          const std::vector<double>& percentiles) {
   if (names.empty()) throw InvalidInputError("stats needs at least one measurement name");
+  // One pass for all names; each is described over the bodies that have it.
+  const ValueTable t = fetch_values_with_gaps(db, names, filter);
   std::vector<Stats> out;
-  for (const auto& name : names) {
-    const ValueTable t = fetch_values(db, {name}, filter);
-    std::vector<double> v(t.values.data(), t.values.data() + t.values.size());
-    out.push_back(describe(name, std::move(v), percentiles));
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    std::vector<double> v;
+    v.reserve(t.ids.size());
+    for (Eigen::Index r = 0; r < t.values.rows(); ++r)
+      if (!std::isnan(t.values(r, Eigen::Index(k)))) v.push_back(t.values(r, Eigen::Index(k)));
+    out.push_back(describe(names[k], std::move(v), percentiles));
   }
   return out;
 }

@@ -38,6 +38,10 @@ struct ValueTable {
 ValueTable fetch_values(Database& db, const std::vector<std::string>& names,
                         const BodyFilter& filter = {});
 
+/// \brief The same, but every body of `filter`, with NaN where a value is missing.
+ValueTable fetch_values_with_gaps(Database& db, const std::vector<std::string>& names,
+                                  const BodyFilter& filter = {});
+
 /// Percentiles reported by default: 1, 5, 10, 25, 50, 75, 90, 95, 99.
 const std::vector<double>& default_percentiles();
 

@@ -136,20 +136,22 @@ void sync_matrix_columns(Database& db) {
 std::string wide_view_sql() {
   std::string sql =
       "DROP VIEW IF EXISTS measurements_wide;\n"
-      "CREATE VIEW measurements_wide AS SELECT s.id AS subject_id, s.external_id, s.sex, s.age";
+      "CREATE VIEW measurements_wide AS SELECT x.subject_id, s.external_id, x.sex, x.age";
   for (const auto& m : modeling::builtin_catalogue().measurements) {
     check_identifier(m.name);
     sql += fmt::format(", x.{}", m.name);
   }
-  sql += "\nFROM subjects s LEFT JOIN measurement_matrix x ON x.subject_id = s.id;\n";
+  // Driven by the matrix (every body has its row): SQLite drops the LEFT JOIN on
+  // subjects' primary key when a query reads no column of it.
+  sql += "\nFROM measurement_matrix x LEFT JOIN subjects s ON s.id = x.subject_id;\n";
   return sql;
 }
 
 Database open_store(const std::filesystem::path& path, const OpenOptions& opts) {
   Database db = Database::open(path, opts);
   migrate(db, body_migrations());
-  // Queries scan whole tables; memory-mapped reads spare a system call per page.
-  db.exec("PRAGMA mmap_size = 1073741824");
+  // No mmap: every command is a fresh process, and a fresh mapping pays a page
+  // fault per page, several times the cost of read() into SQLite's cache.
   if (db.is_read_only()) {
     // A reader cannot add the columns of measurements newer than the file.
     std::set<std::string> have;

@@ -5,6 +5,10 @@
 //
 //     build/tests/bench_db --db FILE [--runs 9]       # an existing database (e.g. populate)
 //     build/tests/bench_db --fill 100000 [--runs 5]   # fill a temporary database first
+//     build/tests/bench_db --fill 100000 --db FILE    # fill FILE (kept) first
+//
+// Each line gives the median wall time and the median CPU time of the process (on a
+// machine shared with other jobs the wall time is the larger).
 //
 // The generated values are a Gaussian around the ANSUR-like means of the catalogue
 // (their distribution does not matter to the timing, only the row counts).
@@ -15,6 +19,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <functional>
 #include <random>
@@ -36,16 +41,21 @@ double now_ms() {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-double median_ms(int runs, const std::function<void()>& f) {
+double cpu_ms() { return 1000.0 * double(std::clock()) / CLOCKS_PER_SEC; }
+
+// Median wall and CPU milliseconds of `runs` calls after one warm-up call.
+std::pair<double, double> median_ms(int runs, const std::function<void()>& f) {
   f();
-  std::vector<double> t;
+  std::vector<double> wall, cpu;
   for (int r = 0; r < runs; ++r) {
-    const double t0 = now_ms();
+    const double t0 = now_ms(), c0 = cpu_ms();
     f();
-    t.push_back(now_ms() - t0);
+    wall.push_back(now_ms() - t0);
+    cpu.push_back(cpu_ms() - c0);
   }
-  std::sort(t.begin(), t.end());
-  return t[t.size() / 2];
+  std::sort(wall.begin(), wall.end());
+  std::sort(cpu.begin(), cpu.end());
+  return {wall[wall.size() / 2], cpu[cpu.size() / 2]};
 }
 
 // n people with every catalogue value, in one transaction.
@@ -115,9 +125,11 @@ int main(int argc, char** argv) {
   }
   fs::path tmp;
   if (fill_n > 0) {
-    tmp = fs::temp_directory_path() / fmt::format("sartor-bench-db-{}", ::getpid());
-    fs::create_directories(tmp);
-    file = (tmp / "fill.sartor").string();
+    if (file.empty()) {
+      tmp = fs::temp_directory_path() / fmt::format("sartor-bench-db-{}", ::getpid());
+      fs::create_directories(tmp);
+      file = (tmp / "fill.sartor").string();
+    }
     fill(file, fill_n);
   }
   if (file.empty()) {
@@ -153,13 +165,13 @@ int main(int argc, char** argv) {
       {"sql \"SELECT sex, count(*), avg(stature) FROM measurements_wide GROUP BY sex\"",
        [](Database& db) { run_readonly_sql(db, "SELECT sex, count(*), avg(stature) FROM measurements_wide GROUP BY sex"); }},
   };
-  fmt::print("{:>9}  {}\n", "median ms", "query (open + run, read-only)");
+  fmt::print("{:>9}  {:>9}  {}\n", "wall ms", "cpu ms", "query (open + run, read-only; medians)");
   for (const auto& q : queries) {
-    const double ms = median_ms(runs, [&] {
+    const auto [wall, cpu] = median_ms(runs, [&] {
       auto db = open_store(file, {.read_only = true});
       q.run(db);
     });
-    fmt::print("{:9.2f}  {}\n", ms, q.name);
+    fmt::print("{:9.2f}  {:9.2f}  {}\n", wall, cpu, q.name);
   }
   if (!tmp.empty()) {
     std::error_code ec;
