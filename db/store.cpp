@@ -412,11 +412,12 @@ StoreSize store_size(Database& db) {
   StoreSize s;
   Statement q = db.prepare(
       "SELECT (SELECT count(*) FROM subjects), (SELECT coalesce(sum(length(positions)), 0) FROM meshes), "
-      "(SELECT coalesce(sum(length(faces)), 0) FROM topologies)");
+      "(SELECT coalesce(sum(length(faces)), 0) FROM topologies), (SELECT count(*) FROM meshes)");
   q.step();
   s.bodies = q.column_int64(0);
   s.mesh_bytes = q.column_int64(1);
   s.template_bytes = q.column_int64(2);
+  s.meshes = q.column_int64(3);
   Statement pc = db.prepare("PRAGMA page_count");
   pc.step();
   Statement ps = db.prepare("PRAGMA page_size");

@@ -156,9 +156,10 @@ std::optional<SurrogateRecord> get_surrogate(Database& db, const std::string& se
 /// The surrogate with id `id`, if any.
 std::optional<SurrogateRecord> get_surrogate_by_id(Database& db, std::int64_t id);
 
-/// \brief Decoded mesh bytes and counts of a database: for the size goals.
+/// \brief Sizes and counts of a database: for the size goals.
 struct StoreSize {
   std::int64_t bodies = 0;
+  std::int64_t meshes = 0;          ///< bodies with a stored mesh
   std::int64_t mesh_bytes = 0;      ///< sum of the position blobs
   std::int64_t template_bytes = 0;  ///< connectivity blobs
   std::int64_t file_bytes = 0;      ///< page_count * page_size

@@ -141,7 +141,8 @@ int main(int argc, char** argv) {
     const StoreSize size = store_size(db);
     fmt::print("{}: {} bodies, file {:.1f} MB", file, size.bodies, double(size.file_bytes) / 1e6);
     if (size.mesh_bytes > 0)
-      fmt::print(", meshes {:.1f} KB per body ({:.1f} MB), template {:.1f} KB once", double(size.mesh_bytes) / 1024 / double(size.bodies),
+      fmt::print(", {} meshes of {:.1f} KB each on average ({:.1f} MB), template {:.1f} KB once", size.meshes,
+                 double(size.mesh_bytes) / 1024 / double(size.meshes),
                  double(size.mesh_bytes) / 1e6, double(size.template_bytes) / 1024);
     fmt::print("\n");
   }
