@@ -45,7 +45,7 @@ sartor_test(scan_test
   modeling/scan/filter_noise_test.cpp
   modeling/scan/orient_test.cpp)
 sartor_test(db_test db/database_test.cpp db/store_test.cpp db/filter_test.cpp db/query_test.cpp
-  db/ingest_test.cpp)
+  db/ingest_test.cpp db/stream_test.cpp)
 sartor_test(surrogate_test surrogate/shape_space_test.cpp)
 sartor_test(cli_test cli/cli_test.cpp cli/db_cli_test.cpp)
 
