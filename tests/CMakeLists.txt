@@ -44,10 +44,12 @@ sartor_test(scan_test
   modeling/scan/normalize_frame_test.cpp
   modeling/scan/filter_noise_test.cpp
   modeling/scan/orient_test.cpp)
-sartor_test(db_test db/database_test.cpp db/store_test.cpp db/filter_test.cpp db/query_test.cpp
-  db/ingest_test.cpp db/stream_test.cpp)
+sartor_test(db_test db/database_test.cpp)
 sartor_test(surrogate_test surrogate/shape_space_test.cpp)
-sartor_test(cli_test cli/cli_test.cpp cli/db_cli_test.cpp)
+sartor_test(cli_test cli/cli_test.cpp)
+sartor_test(db_store_test db/store_test.cpp db/filter_test.cpp db/query_test.cpp db/ingest_test.cpp
+  db/stream_test.cpp)
+sartor_test(db_cli_test cli/db_cli_test.cpp)
 
 if(SARTOR_BUILD_BENCHMARKS)
   foreach(b bench_synth bench_scan_prep bench_db)
