@@ -99,10 +99,18 @@ set_target_properties(sartor_modeling PROPERTIES OUTPUT_NAME sartor_modeling POS
 # ---- db ---------------------------------------------------------------------
 add_library(sartor_db
   db/database.cpp
+  db/sha256.cpp
+  db/mesh_codec.cpp
+  db/schema.cpp
+  db/filter.cpp
+  db/store.cpp
+  db/query.cpp
+  db/ingest.cpp
 )
 add_library(sartor::db ALIAS sartor_db)
 target_compile_options(sartor_db PRIVATE ${SARTOR_WARNINGS})
-target_link_libraries(sartor_db PUBLIC sartor_modeling PRIVATE SQLite::SQLite3 fmt::fmt)
+target_link_libraries(sartor_db PUBLIC sartor_modeling PRIVATE SQLite::SQLite3 fmt::fmt draco::draco
+  Threads::Threads)
 set_target_properties(sartor_db PROPERTIES EXPORT_NAME db)
 
 # ---- surrogate --------------------------------------------------------------
@@ -129,6 +137,15 @@ add_executable(sartor
   cli/cmd_measure.cpp
   cli/cmd_train.cpp
   cli/cmd_generate.cpp
+  cli/db_common.cpp
+  cli/cmd_ingest.cpp
+  cli/cmd_populate.cpp
+  cli/cmd_stats.cpp
+  cli/cmd_hist.cpp
+  cli/cmd_crosstab.cpp
+  cli/cmd_sizes.cpp
+  cli/cmd_nearest.cpp
+  cli/cmd_sql.cpp
 )
 target_compile_options(sartor PRIVATE ${SARTOR_WARNINGS})
 target_compile_definitions(sartor PRIVATE SARTOR_VERSION="${PROJECT_VERSION}")

@@ -18,6 +18,7 @@ void register_population_summary(CLI::App& app);
 void register_measure(CLI::App& app);
 void register_train(CLI::App& app);
 void register_generate(CLI::App& app);
+void register_database(CLI::App& app);  // ingest, populate and the queries (cli/db_common.h)
 
 /// Write a JSON document to stdout (pretty, one trailing newline).
 void print_json(const nlohmann::json& doc);

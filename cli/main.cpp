@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   sartor::cli::register_measure(app);
   sartor::cli::register_train(app);
   sartor::cli::register_generate(app);
+  sartor::cli::register_database(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
