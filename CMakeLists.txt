@@ -81,6 +81,11 @@ add_library(sartor_modeling
   modeling/scan/filter_noise.cpp
   modeling/scan/orient.cpp
   modeling/scan/process_scan.cpp
+  modeling/garment/bspline.cpp
+  modeling/garment/triangulate.cpp
+  modeling/garment/flatten.cpp
+  modeling/garment/make_garment.cpp
+  modeling/garment/write_garment.cpp
 )
 add_library(sartor::modeling ALIAS sartor_modeling)
 target_include_directories(sartor_modeling PUBLIC

@@ -49,7 +49,7 @@ sartor_test(surrogate_test surrogate/shape_space_test.cpp)
 sartor_test(cli_test cli/cli_test.cpp)
 
 if(SARTOR_BUILD_BENCHMARKS)
-  foreach(b bench_synth bench_scan_prep)
+  foreach(b bench_synth bench_scan_prep bench_garment)
     add_executable(${b} bench/${b}.cpp)
     target_compile_options(${b} PRIVATE ${SARTOR_WARNINGS})
     target_link_libraries(${b} PRIVATE sartor_modeling sartor_db sartor_surrogate fmt::fmt

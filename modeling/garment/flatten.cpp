@@ -1,0 +1,143 @@
+#include "modeling/garment/flatten.h"
+
+#include <Eigen/SVD>
+#include <Eigen/Sparse>
+#include <Eigen/SparseCholesky>
+#include <cmath>
+#include <map>
+#include <vector>
+
+#include "modeling/core/errors.h"
+
+namespace sartor::modeling {
+
+namespace {
+
+double cross2(const Vec2& a, const Vec2& b) { return a.x() * b.y() - a.y() * b.x(); }
+
+}  // namespace
+
+FlattenStrain flatten_strain(const TriMesh& mesh, const Points2& uv) {
+  FlattenStrain s;
+  std::map<std::pair<int, int>, char> seen;
+  double sum2 = 0;
+  int count = 0;
+  double a3 = 0, a2 = 0;
+  for (int f = 0; f < mesh.faces.rows(); ++f) {
+    const int i = mesh.faces(f, 0), j = mesh.faces(f, 1), k = mesh.faces(f, 2);
+    const Vec3 p = mesh.vertices.row(i), q = mesh.vertices.row(j), r = mesh.vertices.row(k);
+    a3 += 0.5 * (q - p).cross(r - p).norm();
+    const Vec2 u = uv.row(i), v = uv.row(j), w = uv.row(k);
+    const double area = 0.5 * cross2(v - u, w - u);
+    a2 += area;
+    if (area <= 0) ++s.folded;
+    for (int e = 0; e < 3; ++e) {
+      const int a = mesh.faces(f, e), b = mesh.faces(f, (e + 1) % 3);
+      if (!seen.emplace(std::make_pair(std::min(a, b), std::max(a, b)), 1).second) continue;
+      const double l3 = (mesh.vertices.row(a) - mesh.vertices.row(b)).norm();
+      const double l2 = (uv.row(a) - uv.row(b)).norm();
+      const double eps = std::abs(l2 / std::max(l3, 1e-12) - 1);
+      sum2 += eps * eps, ++count;
+      if (eps > s.max) s.max = eps, s.worst_a = a, s.worst_b = b;
+    }
+  }
+  s.rms = count ? std::sqrt(sum2 / count) : 0;
+  s.area_change = a3 > 0 ? std::abs(a2 / a3 - 1) : 0;
+  return s;
+}
+
+FlattenResult flatten_piece(const TriMesh& mesh, const Points2& initial, const FlattenOptions& opts) {
+  const int nv = int(mesh.vertices.rows()), nf = int(mesh.faces.rows());
+  SARTOR_ASSERT(initial.rows() == nv);
+  // Each triangle laid flat isometrically in its own frame.
+  std::vector<std::array<Vec2, 3>> local(nf);
+  std::map<std::pair<int, int>, int> edge_faces;
+  for (int f = 0; f < nf; ++f)
+    for (int e = 0; e < 3; ++e) {
+      const int a = mesh.faces(f, e), b = mesh.faces(f, (e + 1) % 3);
+      ++edge_faces[{std::min(a, b), std::max(a, b)}];
+    }
+  for (int f = 0; f < nf; ++f) {
+    const Vec3 p = mesh.vertices.row(mesh.faces(f, 0)), q = mesh.vertices.row(mesh.faces(f, 1)),
+               r = mesh.vertices.row(mesh.faces(f, 2));
+    const Vec3 e1 = q - p, e2 = r - p;
+    const double l1 = e1.norm();
+    const Vec3 x = e1 / l1;
+    const double rx = e2.dot(x);
+    const double ry = (e2 - rx * x).norm();
+    local[f] = {Vec2(0, 0), Vec2(l1, 0), Vec2(rx, ry)};
+  }
+  // Edge weights: boundary edges (in one triangle) count more, so seams keep
+  // their 3D length and sewn seams match.
+  std::vector<std::array<double, 3>> w(nf);
+  for (int f = 0; f < nf; ++f)
+    for (int e = 0; e < 3; ++e) {
+      const int a = mesh.faces(f, e), b = mesh.faces(f, (e + 1) % 3);
+      w[f][e] = edge_faces[{std::min(a, b), std::max(a, b)}] == 1 ? opts.boundary_weight : 1.0;
+    }
+  // Global step matrix: sum of w (u_a - u_b)^2, vertex 0 held where it is.
+  std::vector<Eigen::Triplet<double>> trips;
+  for (int f = 0; f < nf; ++f)
+    for (int e = 0; e < 3; ++e) {
+      const int a = mesh.faces(f, e), b = mesh.faces(f, (e + 1) % 3);
+      const double we = w[f][e];
+      trips.emplace_back(a, a, we), trips.emplace_back(b, b, we);
+      trips.emplace_back(a, b, -we), trips.emplace_back(b, a, -we);
+    }
+  trips.emplace_back(0, 0, 1e8);  // anchors the translation
+  Eigen::SparseMatrix<double> L(nv, nv);
+  L.setFromTriplets(trips.begin(), trips.end());
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(L);
+  if (solver.info() != Eigen::Success) throw SolverError("flattening: the ARAP system could not be factored");
+
+  FlattenResult out;
+  out.uv = initial;
+  std::vector<Eigen::Matrix2d> rot(nf);
+  double prev_energy = 1e300;
+  for (int it = 0; it < opts.iterations; ++it) {
+    // Local step: the best rotation of each flat triangle onto the current map.
+    double energy = 0;
+    for (int f = 0; f < nf; ++f) {
+      Eigen::Matrix2d S = Eigen::Matrix2d::Zero();
+      for (int e = 0; e < 3; ++e) {
+        const int a = mesh.faces(f, e), b = mesh.faces(f, (e + 1) % 3);
+        const Vec2 x = local[f][e] - local[f][(e + 1) % 3];
+        const Vec2 u = (out.uv.row(a) - out.uv.row(b)).transpose();
+        S += w[f][e] * u * x.transpose();
+      }
+      Eigen::JacobiSVD<Eigen::Matrix2d> svd(S, Eigen::ComputeFullU | Eigen::ComputeFullV);
+      Eigen::Matrix2d R = svd.matrixU() * svd.matrixV().transpose();
+      if (R.determinant() < 0) {
+        Eigen::Matrix2d U = svd.matrixU();
+        U.col(1) *= -1;
+        R = U * svd.matrixV().transpose();
+      }
+      rot[f] = R;
+      for (int e = 0; e < 3; ++e) {
+        const int a = mesh.faces(f, e), b = mesh.faces(f, (e + 1) % 3);
+        const Vec2 x = local[f][e] - local[f][(e + 1) % 3];
+        energy += w[f][e] * ((out.uv.row(a) - out.uv.row(b)).transpose() - R * x).squaredNorm();
+      }
+    }
+    out.iterations = it + 1;
+    if (std::abs(prev_energy - energy) <= opts.tolerance * std::max(energy, 1e-12)) break;
+    prev_energy = energy;
+    // Global step.
+    Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(nv, 2);
+    for (int f = 0; f < nf; ++f)
+      for (int e = 0; e < 3; ++e) {
+        const int a = mesh.faces(f, e), b = mesh.faces(f, (e + 1) % 3);
+        const Vec2 d = w[f][e] * (rot[f] * (local[f][e] - local[f][(e + 1) % 3]));
+        rhs.row(a) += d.transpose();
+        rhs.row(b) -= d.transpose();
+      }
+    rhs.row(0) += 1e8 * out.uv.row(0);
+    const Eigen::MatrixXd sol = solver.solve(rhs);
+    if (solver.info() != Eigen::Success) throw SolverError("flattening: the ARAP solve failed");
+    out.uv = sol;
+  }
+  out.strain = flatten_strain(mesh, out.uv);
+  return out;
+}
+
+}  // namespace sartor::modeling

@@ -1,0 +1,1063 @@
+#include "modeling/garment/make_garment.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <cmath>
+#include <functional>
+#include <map>
+#include <numbers>
+#include <set>
+#include <unordered_map>
+
+#include "modeling/body/build_mesh.h"
+#include "modeling/body/measure.h"
+#include "modeling/core/errors.h"
+#include "modeling/core/section_geometry.h"
+#include "modeling/garment/bspline.h"
+
+namespace sartor::modeling {
+
+GarmentType parse_garment_type(const std::string& name) {
+  if (name == "bodice") return GarmentType::bodice;
+  if (name == "skirt") return GarmentType::skirt;
+  if (name == "dress") return GarmentType::dress;
+  throw InvalidInputError("garment type '" + name + "': expected bodice, skirt or dress");
+}
+
+std::string to_string(GarmentType type) {
+  switch (type) {
+    case GarmentType::bodice: return "bodice";
+    case GarmentType::skirt: return "skirt";
+    case GarmentType::dress: return "dress";
+  }
+  return "?";
+}
+
+double mesh_slice_girth(const TriMesh& mesh, double z) {
+  std::vector<Vec2> pts;
+  const auto& V = mesh.vertices;
+  for (int v = 0; v < V.rows(); ++v)
+    if (std::abs(V(v, 2) - z) <= 1e-6) pts.emplace_back(V(v, 0), V(v, 1));
+  for (int f = 0; f < mesh.faces.rows(); ++f)
+    for (int e = 0; e < 3; ++e) {
+      const int a = mesh.faces(f, e), b = mesh.faces(f, (e + 1) % 3);
+      const double da = V(a, 2) - z, db = V(b, 2) - z;
+      if (std::abs(da) <= 1e-6 || std::abs(db) <= 1e-6 || (da > 0) == (db > 0)) continue;
+      const double s = da / (da - db);
+      pts.emplace_back(V(a, 0) + s * (V(b, 0) - V(a, 0)), V(a, 1) + s * (V(b, 1) - V(a, 1)));
+    }
+  if (pts.size() < 3) return 0;
+  Points2 p(pts.size(), 2);
+  for (std::size_t i = 0; i < pts.size(); ++i) p.row(i) = pts[i].transpose();
+  return hull_perimeter(p);
+}
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+// ---------------------------------------------------------------------------
+// The cloth surface: rings of the body's torso, each bridged by its convex hull
+// and moved out by the uniform gap r = R / (2 pi) (Dong & Yuan), so its girth is
+// C + R; resampled at N = 4Q columns, a quarter between each of the centre front,
+// left side, centre back and right side.
+
+// The offset of a convex polygon (CCW) by r: its edges moved out by r, joined by
+// arcs (the Minkowski sum with a disk), sampled densely.
+Points2 offset_convex(const Points2& hull, double r) {
+  const int n = int(hull.rows());
+  std::vector<Vec2> out;
+  for (int i = 0; i < n; ++i) {
+    const Vec2 prev = hull.row((i + n - 1) % n), cur = hull.row(i), next = hull.row((i + 1) % n);
+    const Vec2 e0 = (cur - prev).normalized(), e1 = (next - cur).normalized();
+    double a0 = std::atan2(-e0.x(), e0.y()), a1 = std::atan2(-e1.x(), e1.y());  // outward normals
+    if (a1 < a0) a1 += 2 * kPi;
+    const int steps = std::max(1, int(std::ceil((a1 - a0) / (2.0 * kPi / 180))));
+    for (int k = 0; k <= steps; ++k) {
+      const double a = a0 + (a1 - a0) * k / steps;
+      out.push_back(cur + r * Vec2(std::cos(a), std::sin(a)));
+    }
+  }
+  Points2 p(out.size(), 2);
+  for (std::size_t i = 0; i < out.size(); ++i) p.row(i) = out[i].transpose();
+  return p;
+}
+
+// Arc-length position on a closed polygon where the ray from the origin at
+// angle a leaves it.
+double ray_arc_position(const Points2& poly, const std::vector<double>& cum, double a) {
+  const Vec2 d(std::cos(a), std::sin(a));
+  const int n = int(poly.rows());
+  double best_t = -1, pos = 0;
+  for (int i = 0; i < n; ++i) {
+    const Vec2 p = poly.row(i), q = poly.row((i + 1) % n);
+    const Vec2 e = q - p;
+    const double den = d.x() * (-e.y()) - d.y() * (-e.x());
+    if (std::abs(den) < 1e-15) continue;
+    // Solve t d = p + s e.
+    const double t = (p.x() * (-e.y()) - p.y() * (-e.x())) / den;
+    const double s = (d.x() * p.y() - d.y() * p.x()) / den;
+    if (s < -1e-12 || s > 1 + 1e-12 || t <= 0) continue;
+    if (t > best_t) best_t = t, pos = cum[i] + std::clamp(s, 0.0, 1.0) * e.norm();
+  }
+  SARTOR_ASSERT(best_t > 0, "garment ring does not surround its centre");
+  return pos;
+}
+
+// Q points per quarter on the closed polygon, equal in arc length between the
+// anchors at angles 0, pi/2, pi, 3pi/2.
+Points2 resample_quarters(const Points2& poly, int Q) {
+  const int n = int(poly.rows());
+  std::vector<double> cum(n + 1, 0);
+  for (int i = 0; i < n; ++i) cum[i + 1] = cum[i] + (poly.row((i + 1) % n) - poly.row(i)).norm();
+  const double L = cum[n];
+  double anchor[5];
+  for (int q = 0; q < 4; ++q) anchor[q] = ray_arc_position(poly, cum, q * kPi / 2);
+  for (int q = 1; q < 4; ++q)
+    while (anchor[q] < anchor[q - 1]) anchor[q] += L;
+  anchor[4] = anchor[0] + L;
+  Points2 out(4 * Q, 2);
+  int seg = 0;
+  for (int q = 0; q < 4; ++q)
+    for (int i = 0; i < Q; ++i) {
+      double s = anchor[q] + (anchor[q + 1] - anchor[q]) * i / Q;
+      s = std::fmod(s, L);
+      if (s < 0) s += L;
+      seg = int(std::upper_bound(cum.begin(), cum.end(), s) - cum.begin()) - 1;
+      seg = std::clamp(seg, 0, n - 1);
+      const double f = (s - cum[seg]) / std::max(cum[seg + 1] - cum[seg], 1e-12);
+      out.row(q * Q + i) = (1 - f) * poly.row(seg) + f * poly.row((seg + 1) % n);
+    }
+  return out;
+}
+
+// The garment ring of a body section (#S by 2 about its centre) for girth ease R:
+// 4Q columns whose polygon's perimeter is hull + R (the gap is tuned a little
+// above R / (2 pi) so the chords of the columns do not lose length).
+Points2 garment_ring(const Points2& body, double R, int Q, double* gap) {
+  const Points2 hull = convex_hull(body);
+  const double target = polygon_perimeter(hull) + R;
+  double r = R / (2 * kPi);
+  Points2 ring;
+  for (int it = 0; it < 6; ++it) {
+    ring = resample_quarters(offset_convex(hull, r), Q);
+    const double err = target - polygon_perimeter(ring);
+    if (std::abs(err) < 1e-4) break;
+    r += err / (2 * kPi);
+  }
+  if (gap) *gap = r;
+  return ring;
+}
+
+struct Row {
+  double t = 0;     // torso ring coordinate (ring + fraction); < 0 below the crotch
+  double z = 0;     // height of a horizontal row, mm
+  bool horizontal = true;
+  bool locked = false;  // a measurement level: its points are fixed
+};
+
+struct Surface {
+  int Q = 0, N = 0;
+  double cs = 0;                        // U per column, mm
+  std::vector<Row> rows;
+  std::vector<std::vector<Vec3>> grid;  // [row][column]
+  std::vector<double> V;                // parameter height of each row, mm
+  std::vector<double> ease;             // girth ease at each row
+
+  Vec3 at(double U, double Vq) const {
+    double s = U / cs;
+    s = std::fmod(s, double(N));
+    if (s < 0) s += N;
+    int j0 = int(std::floor(s));
+    double fs = s - j0;
+    if (j0 >= N) j0 -= N;
+    const int j1 = (j0 + 1) % N;
+    int k = int(std::upper_bound(V.begin(), V.end(), Vq) - V.begin()) - 1;
+    k = std::clamp(k, 0, int(V.size()) - 2);
+    const double fk = std::clamp((Vq - V[k]) / (V[k + 1] - V[k]), 0.0, 1.0);
+    const Vec3 a = (1 - fs) * grid[k][j0] + fs * grid[k][j1];
+    const Vec3 b = (1 - fs) * grid[k + 1][j0] + fs * grid[k + 1][j1];
+    if (fk == 0) return a;
+    if (fk == 1) return b;
+    return (1 - fk) * a + fk * b;
+  }
+  int row_of_t(double t) const {
+    int best = 0;
+    for (int k = 0; k < int(rows.size()); ++k)
+      if (std::abs(rows[k].t - t) < std::abs(rows[best].t - t)) best = k;
+    return best;
+  }
+};
+
+double mean_z(const Points& p) { return p.col(2).mean(); }
+
+// t of a horizontal level, as torso_slice finds it.
+double t_of_z(const BodyRings& R, double z) {
+  const auto& torso = R.points[0];
+  const int n = int(torso.size()) - 1;
+  int r = 0;
+  while (r + 1 < n && mean_z(torso[r + 1]) < z) ++r;
+  const double z0 = mean_z(torso[r]), z1 = mean_z(torso[r + 1]);
+  return r + std::clamp((z - z0) / std::max(z1 - z0, 1e-9), 0.0, 1.0);
+}
+
+struct Levels {
+  double bust, waist, hip, crotch, hem;
+  double t_bust, t_waist, t_hip, t_armpit, t_across, t_acromion, t_top;
+};
+
+double ease_at(const Ease& e, const Levels& L, double z) {
+  if (z >= L.bust) return e.bust;
+  if (z >= L.waist) return e.waist + (e.bust - e.waist) * (z - L.waist) / (L.bust - L.waist);
+  if (z >= L.hip) return e.hip + (e.waist - e.hip) * (z - L.hip) / (L.waist - L.hip);
+  return e.hip;
+}
+
+Surface build_surface(const BodyRings& R, const BodyTemplate& T, const Levels& L,
+                      const GarmentOptions& opts) {
+  const auto& torso = R.points[0];
+  const int top = int(torso.size()) - 1;
+  const double h = opts.grid_spacing_mm;
+  Surface S;
+  // Columns: about h apart on the largest torso ring of the garment.
+  double max_girth = 0;
+  for (int r = 0; r <= top; ++r) max_girth = std::max(max_girth, hull_perimeter(Points2(torso[r].leftCols(2))));
+  S.Q = std::max(6, int(std::lround((max_girth + opts.ease.bust) / (4 * h))));
+  S.N = 4 * S.Q;
+
+  // Rows: each ring interval split to about h, the measurement levels inserted
+  // exactly, rows too close to them dropped (a hem row needs room for its edges).
+  std::vector<Row> rows;
+  std::vector<int> splits(top, 1);
+  for (int r = 0; r < top; ++r) {
+    double d = 0;
+    for (int j = 0; j < torso[r].rows(); ++j) d = std::max(d, (torso[r + 1].row(j) - torso[r].row(j)).norm());
+    splits[r] = std::max(1, int(std::ceil(d / h)));
+    for (int i = 0; i < splits[r]; ++i) rows.push_back({r + double(i) / splits[r]});
+  }
+  rows.push_back({double(top)});
+  // Rings the feature curves are tied to stay.
+  const std::vector<double> kept{L.t_armpit, L.t_across, L.t_acromion, double(top)};
+  for (double tl : {L.t_bust, L.t_waist, L.t_hip}) {
+    const double step_t = 1.0 / splits[std::clamp(int(std::floor(tl)), 0, top - 1)];
+    std::erase_if(rows, [&](const Row& row) {
+      for (double k : kept)
+        if (std::abs(row.t - k) < 1e-9) return false;
+      return std::abs(row.t - tl) < 0.6 * step_t;
+    });
+    rows.push_back({tl, 0, true, true});
+  }
+  // Below the crotch (a skirt's hem): straight rows under the hip.
+  const double z0 = mean_z(torso[0]);
+  if (L.hem < z0 - 1) {
+    const int n = std::max(1, int(std::ceil((z0 - L.hem) / h)));
+    for (int i = 1; i <= n; ++i) rows.push_back({-double(i) / n, z0 - (z0 - L.hem) * i / n});
+  }
+  std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.t < b.t; });
+  // Rows tied to the measurement levels must not be dropped again; merge duplicates.
+  std::vector<Row> uniq;
+  for (const Row& row : rows) {
+    if (!uniq.empty() && std::abs(uniq.back().t - row.t) < 1e-9) {
+      uniq.back().locked = uniq.back().locked || row.locked;
+      continue;
+    }
+    uniq.push_back(row);
+  }
+  rows = uniq;
+
+  const Points2 hip_slice = torso_slice(R, L.hip);
+  const Vec2 hip_centre = hip_slice.colwise().mean().transpose();
+  for (Row& row : rows) {
+    Vec3 c, ref(1, 0, 0), side(0, 1, 0);
+    Points2 body;
+    if (row.t < 0) {
+      c = Vec3(hip_centre.x(), hip_centre.y(), row.z);
+      body = hip_slice.rowwise() - hip_centre.transpose();
+    } else {
+      const int r = std::min(int(std::floor(row.t)), top - 1);
+      const double f = row.t - r;
+      const Points P = (1 - f) * torso[r] + f * torso[r + 1];
+      c = P.colwise().mean().transpose();
+      row.horizontal = row.t <= L.t_armpit + 1e-9;
+      if (row.horizontal) {
+        row.z = c.z();
+        body = P.leftCols(2).rowwise() - c.head<2>().transpose();
+        if (row.z < L.hip - 1e-9) {
+          // Below the hip a skirt hangs straight: the hull of this slice and the hip's.
+          Points2 both(body.rows() + hip_slice.rows(), 2);
+          both << body, (hip_slice.rowwise() - c.head<2>().transpose());
+          body = both;
+        }
+      } else {
+        const Section fr = interpolate_sections(R.frames[0][r], R.frames[0][r + 1], f);
+        ref = fr.reference, side = fr.side();
+        body.resize(P.rows(), 2);
+        for (int j = 0; j < P.rows(); ++j) {
+          const Vec3 d = P.row(j).transpose() - c;
+          body(j, 0) = d.dot(ref), body(j, 1) = d.dot(side);
+        }
+        row.z = c.z();
+      }
+    }
+    const double e = ease_at(opts.ease, L, row.z);
+    const Points2 ring = garment_ring(body, e, S.Q, nullptr);
+    std::vector<Vec3> g(S.N);
+    for (int j = 0; j < S.N; ++j) g[j] = c + ring(j, 0) * ref + ring(j, 1) * side;
+    if (row.horizontal)
+      for (auto& p : g) p.z() = row.z;
+    S.grid.push_back(std::move(g));
+    S.ease.push_back(e);
+  }
+  S.rows = rows;
+  // Cloth bridges vertical hollows too (under the bust, the small of the back):
+  // between the measurement levels each horizontal row moves out towards the
+  // mean of the rows above and below, never in.
+  for (int it = 0; it < 30; ++it)
+    for (std::size_t k = 1; k + 1 < rows.size(); ++k) {
+      if (rows[k].locked || !rows[k].horizontal || !rows[k - 1].horizontal || !rows[k + 1].horizontal) continue;
+      Vec2 c = Vec2::Zero();
+      for (const auto& p : S.grid[k]) c += p.head<2>();
+      c /= S.N;
+      for (int j = 0; j < S.N; ++j) {
+        const Vec2 m = 0.5 * (S.grid[k - 1][j].head<2>() + S.grid[k + 1][j].head<2>());
+        if ((m - c).norm() > (S.grid[k][j].head<2>() - c).norm()) S.grid[k][j].head<2>() = m;
+      }
+    }
+  // Parameter plane: U along the columns at their mean spacing, V the mean
+  // distance between rows, so the plane is close to the cloth's lengths.
+  double spacing = 0;
+  for (const auto& g : S.grid)
+    for (int j = 0; j < S.N; ++j) spacing += (g[(j + 1) % S.N] - g[j]).norm();
+  S.cs = spacing / (double(S.grid.size()) * S.N);
+  S.V.assign(rows.size(), 0);
+  for (std::size_t k = 1; k < rows.size(); ++k) {
+    double d = 0;
+    for (int j = 0; j < S.N; ++j) d += (S.grid[k][j] - S.grid[k - 1][j]).norm();
+    S.V[k] = S.V[k - 1] + d / S.N;
+  }
+  (void)T;
+  if (std::getenv("SARTOR_GARMENT_DEBUG"))
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+      Points2 r2(S.N, 2);
+      for (int j = 0; j < S.N; ++j) r2.row(j) = S.grid[k][j].head<2>().transpose();
+      fmt::print(stderr, "row {} t {:.3f} z {:.1f} V {:.1f} horiz {} lock {} girth2d {:.1f} col0 ({:.0f},{:.0f},{:.0f}) colQ ({:.0f},{:.0f},{:.0f})\n", k, rows[k].t, rows[k].z, S.V[k],
+                 rows[k].horizontal, rows[k].locked, polygon_perimeter(r2), S.grid[k][0].x(), S.grid[k][0].y(), S.grid[k][0].z(),
+                 S.grid[k][S.Q].x(), S.grid[k][S.Q].y(), S.grid[k][S.Q].z());
+    }
+  return S;
+}
+
+// ---------------------------------------------------------------------------
+// Pieces in the parameter plane.
+
+struct Curve {
+  std::string name;
+  Points2 pts;  // in traversal order
+};
+
+Points2 reversed(const Points2& p) { return p.colwise().reverse(); }
+Points2 mirrored(const Points2& p, double shift = 0) {
+  Points2 m = p;
+  m.col(0) = -m.col(0).array() + shift;
+  return m;
+}
+Points2 shifted(const Points2& p, double du) {
+  Points2 m = p;
+  m.col(0).array() += du;
+  return m;
+}
+Points2 pts2(std::initializer_list<Vec2> list) {
+  Points2 p(list.size(), 2);
+  int i = 0;
+  for (const Vec2& v : list) p.row(i++) = v.transpose();
+  return p;
+}
+
+// A boundary point's segments (a corner belongs to two).
+using Tags = std::vector<std::string>;
+
+struct PieceSpec {
+  std::string name;
+  std::vector<Curve> loop;   // counter-clockwise, each curve's last point is the next's first
+  double centre_u = 0;       // grain column
+  double u_lo = 0, u_hi = 0, v_lo = 0, v_hi = 0;
+  struct DartSpec {
+    std::string name;
+    double u;        // column (or, along a row, the row's V)
+    double v_edge;   // where it opens (along a row: U)
+    double v_apex;
+    bool along_row = false;
+  };
+  std::vector<std::array<DartSpec, 2>> darts;  // candidate pairs, in order of use
+};
+
+bool has_tag(const Tags& t, const std::string& s) { return std::find(t.begin(), t.end(), s) != t.end(); }
+
+struct BuiltPiece {
+  GarmentPiece piece;
+  std::vector<Tags> tags;  // per vertex
+};
+
+// Boundary loop of a disk mesh from its faces (counter-clockwise), starting at `start`.
+std::vector<int> boundary_loop(const Faces& F, int nv, int start) {
+  std::set<std::pair<int, int>> half;
+  for (int f = 0; f < F.rows(); ++f)
+    for (int e = 0; e < 3; ++e) half.insert({F(f, e), F(f, (e + 1) % 3)});
+  std::vector<int> next(nv, -1);
+  for (const auto& [a, b] : half)
+    if (!half.count({b, a})) next[a] = b;
+  std::vector<int> loop;
+  if (next[start] < 0) return loop;
+  int v = start;
+  do {
+    loop.push_back(v);
+    v = next[v];
+  } while (v != start && v >= 0 && int(loop.size()) <= nv);
+  return loop;
+}
+
+void rebuild_segments(BuiltPiece& bp, const std::vector<std::string>& names) {
+  GarmentPiece& P = bp.piece;
+  P.segments.clear();
+  const auto& loop = P.boundary;
+  const int n = int(loop.size());
+  for (const std::string& s : names) {
+    BoundarySegment seg{s, {}, 0, 0};
+    // Start after a vertex without the tag so runs come out whole.
+    int start = 0;
+    for (int i = 0; i < n; ++i)
+      if (!has_tag(bp.tags[loop[i]], s)) {
+        start = i;
+        break;
+      }
+    for (int k = 0; k < n; ++k) {
+      const int a = loop[(start + k) % n], b = loop[(start + k + 1) % n];
+      if (has_tag(bp.tags[a], s) && has_tag(bp.tags[b], s)) {
+        if (seg.vertices.empty() || seg.vertices.back() != a) seg.vertices.push_back(a);
+        seg.vertices.push_back(b);
+        seg.length_3d += (P.mesh.vertices.row(a) - P.mesh.vertices.row(b)).norm();
+        if (P.flat.rows() == P.mesh.vertices.rows()) seg.length_2d += (P.flat.row(a) - P.flat.row(b)).norm();
+      }
+    }
+    P.segments.push_back(seg);
+  }
+}
+
+class GarmentBuilder {
+ public:
+  GarmentBuilder(const FeatureModel& model, const GarmentOptions& opts) : opts_(opts) {
+    const BodyTemplate& T = BodyTemplate::builtin();
+    rings_ = evaluate_rings(model, T);
+    meas_ = measure_rings(rings_, T);
+    const auto& lv = meas_.levels;
+    const auto& topo = T.topology();
+    L_.bust = lv.at("bust_level"), L_.waist = lv.at("waist_level"), L_.hip = lv.at("hip_level");
+    L_.crotch = mean_z(rings_.points[0][0]);
+    const double knee = 0.5 * (meas_.landmarks.at("knee_left").z() + meas_.landmarks.at("knee_right").z());
+    L_.hem = opts.skirt_length_mm > 0 ? L_.waist - opts.skirt_length_mm : 0.5 * (L_.crotch + knee);
+    if (!(L_.hem < L_.hip - 2 * opts.grid_spacing_mm))
+      throw InvalidInputError(fmt::format("garment: skirt length {:.0f} mm ends above the hip (waist to hip is {:.0f} mm)",
+                                          L_.waist - L_.hem, L_.waist - L_.hip));
+    if (L_.hem < 50) throw InvalidInputError(fmt::format("garment: skirt length {:.0f} mm reaches the floor", L_.waist - L_.hem));
+    L_.t_bust = t_of_z(rings_, L_.bust), L_.t_waist = t_of_z(rings_, L_.waist), L_.t_hip = t_of_z(rings_, L_.hip);
+    L_.t_armpit = T.torso_ring(topo.section("armpit"));
+    L_.t_across = T.torso_ring(topo.section("across"));
+    L_.t_acromion = T.torso_ring(topo.section("acromion"));
+    L_.t_top = double(rings_.points[0].size() - 1);
+    S_ = build_surface(rings_, T, L_, opts);
+    armhole_half_columns_ = double(topo.armhole_half_width) / topo.parts[0].ring_samples * S_.N;
+  }
+
+  Garment build() {
+    Garment g;
+    g.type = opts_.type;
+    std::vector<PieceSpec> specs;
+    const bool bodice = opts_.type != GarmentType::skirt, skirt = opts_.type != GarmentType::bodice;
+    if (bodice) bodice_specs(specs);
+    if (skirt) skirt_specs(specs);
+    for (const PieceSpec& spec : specs) g.pieces.push_back(build_piece(spec));
+    // Seams.
+    auto seam = [&](const std::string& pa, const std::string& sa, const std::string& pb, const std::string& sb) {
+      g.seams.push_back({pa, sa, pb, sb, seg_len(g, pa, sa), seg_len(g, pb, sb)});
+    };
+    if (bodice) {
+      for (const char* side : {"left", "right"}) {
+        const std::string s = side;
+        seam("bodice_front", "side_" + s, "bodice_back", "side_" + s);
+        seam("bodice_front", "yoke_front_" + s, "shoulder_" + s, "yoke_front_" + s);
+        seam("bodice_back", "yoke_back_" + s, "shoulder_" + s, "yoke_back_" + s);
+      }
+    }
+    if (skirt)
+      for (const char* side : {"left", "right"})
+        seam("skirt_front", std::string("side_") + side, "skirt_back", std::string("side_") + side);
+    if (opts_.type == GarmentType::dress) {
+      seam("bodice_front", "hem", "skirt_front", "waist");
+      seam("bodice_back", "hem", "skirt_back", "waist");
+    }
+    for (const auto& p : g.pieces)
+      for (const auto& d : p.darts) seam(p.name, d.name + "_a", p.name, d.name + "_b");
+    stitch(g);
+    auto check = [&](const std::string& name, double z) {
+      const double body = meas_.values[name + "_girth"];
+      g.girths.push_back({name, z, body, ease_at(opts_.ease, L_, z), mesh_slice_girth(g.stitched, z)});
+    };
+    if (bodice) check("bust", L_.bust);
+    check("waist", L_.waist);
+    if (skirt) check("hip", L_.hip);
+    return g;
+  }
+
+ private:
+  double V_of_t(double t) const { return S_.V[S_.row_of_t(t)]; }
+
+  double seg_len(const Garment& g, const std::string& piece, const std::string& seg) const {
+    for (const auto& p : g.pieces)
+      if (p.name == piece)
+        for (const auto& s : p.segments)
+          if (s.name == seg) return s.length_2d;
+    SARTOR_ASSERT(false, piece + "." + seg + " not found");
+    return 0;
+  }
+
+  // Grid-aligned boundary stretches: a row between columns, a column between rows.
+  Points2 row_points(double v, double u0, double u1) const {
+    const int j0 = int(std::lround(u0 / S_.cs)), j1 = int(std::lround(u1 / S_.cs));
+    const int step = j1 >= j0 ? 1 : -1;
+    Points2 p(std::abs(j1 - j0) + 1, 2);
+    for (int j = j0, i = 0; ; j += step, ++i) {
+      p.row(i) << j * S_.cs, v;
+      if (j == j1) break;
+    }
+    return p;
+  }
+  Points2 column_points(double u, double v0, double v1) const {
+    std::vector<double> vs{v0};
+    const double lo = std::min(v0, v1), hi = std::max(v0, v1);
+    const double gap = 0.3 * opts_.grid_spacing_mm;
+    for (double v : S_.V)
+      if (v > lo + gap && v < hi - gap) vs.push_back(v);
+    if (v1 < v0) std::sort(vs.begin() + 1, vs.end(), std::greater<>());
+    else std::sort(vs.begin() + 1, vs.end());
+    vs.push_back(v1);
+    Points2 p(vs.size(), 2);
+    for (std::size_t i = 0; i < vs.size(); ++i) p.row(i) << u, vs[i];
+    return p;
+  }
+  double curve_spacing() const {
+    double dv = 1e300;
+    for (std::size_t k = 1; k < S_.V.size(); ++k) dv = std::min(dv, S_.V[k] - S_.V[k - 1]);
+    return 0.45 * std::min(S_.cs, std::max(dv, 0.5 * S_.cs));
+  }
+
+  // Feature points and curves of the left half (Dong & Yuan's side neck,
+  // shoulder point, armhole and neck points), mirrored for the right.
+  struct LeftCurves {
+    Points2 armhole_front, armhole_top, armhole_back;  // A->F, F->P->B, B->A
+    Points2 yoke_front, yoke_back;                     // F->Nf, B->Nb
+    Points2 neck_shoulder;                             // Nb->Nf
+    Points2 neck_front, neck_back;                     // Nf(left)->Nf(right), Nb(right)->Nb(left)
+    double v_armpit;
+  };
+  LeftCurves left_curves() const {
+    LeftCurves c;
+    const double Qc = S_.Q * S_.cs, cs = S_.cs;
+    const double Vap = V_of_t(L_.t_armpit) - opts_.armhole_drop_mm;
+    const double Vac = V_of_t(L_.t_across), Vacro = V_of_t(L_.t_acromion), Vtop = S_.V.back();
+    c.v_armpit = Vap;
+    const double a = (armhole_half_columns_ + 1) * cs, w = 0.5 * a;
+    const double h = curve_spacing();
+    const CubicBSpline arm(pts2({{Qc, Vap},
+                                 {Qc - 0.8 * a, Vap + 0.3 * (Vac - Vap)},
+                                 {Qc - a, Vac},
+                                 {Qc - 0.7 * a, Vac + 0.6 * (Vacro - Vac)},
+                                 {Qc, Vacro},
+                                 {Qc + 0.7 * a, Vac + 0.6 * (Vacro - Vac)},
+                                 {Qc + a, Vac},
+                                 {Qc + 0.8 * a, Vap + 0.3 * (Vac - Vap)}}),
+                           true);
+    // The yoke seams run up from the armhole's top arc to the neckline, w either
+    // side of the shoulder line, so they meet both at a good angle.
+    auto where_u = [&](double lo, double hi, double x) {
+      for (int it = 0; it < 60; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        (arm.at(mid).x() < x ? lo : hi) = mid;
+      }
+      return 0.5 * (lo + hi);
+    };
+    const double uf = where_u(2, 4, Qc - w), ub = where_u(4, 6, Qc + w);
+    c.armhole_front = arm.sample(0, uf, h);
+    c.armhole_top = arm.sample(uf, ub, h);
+    c.armhole_back = arm.sample(ub, 8, h);
+    const Vec2 Mf = arm.at(uf), Mb = arm.at(ub), Nf(Qc - w, Vtop), Nb(Qc + w, Vtop);
+    c.yoke_front = CubicBSpline(pts2({Mf, 0.5 * (Mf + Nf) - Vec2(0.15 * w, 0), Nf}), false).sample(0, 2, h);
+    c.yoke_back = CubicBSpline(pts2({Mb, 0.5 * (Mb + Nb) + Vec2(0.15 * w, 0), Nb}), false).sample(0, 2, h);
+    c.neck_shoulder = CubicBSpline(pts2({Nb, Nf}), false).sample(0, 1, h);
+    const double df = opts_.front_neck_drop_mm, db = opts_.back_neck_drop_mm;
+    c.neck_front = CubicBSpline(pts2({Nf, {0.5 * (Qc - w), Vtop - 0.75 * df}, {0, Vtop - df},
+                                      {-0.5 * (Qc - w), Vtop - 0.75 * df}, {-(Qc - w), Vtop}}),
+                                false).sample(0, 4, h);
+    c.neck_back = CubicBSpline(pts2({{3 * Qc - w, Vtop}, {2 * Qc + 0.5 * (Qc - w), Vtop - 0.75 * db},
+                                     {2 * Qc, Vtop - db}, {2 * Qc - 0.5 * (Qc - w), Vtop - 0.75 * db}, Nb}),
+                               false).sample(0, 4, h);
+    return c;
+  }
+
+  double bust_column() const {
+    const int k = S_.row_of_t(L_.t_bust);
+    const Vec3 bp = meas_.landmarks.at("bust_left");
+    Vec3 c = Vec3::Zero();
+    for (const auto& p : S_.grid[k]) c += p;
+    c /= S_.N;
+    const double want = std::atan2(bp.y() - c.y(), bp.x() - c.x());
+    int best = 1;
+    for (int j = 1; j < S_.Q; ++j) {
+      const Vec3 d = S_.grid[k][j] - c;
+      if (std::abs(std::atan2(d.y(), d.x()) - want) <
+          std::abs(std::atan2(S_.grid[k][best].y() - c.y(), S_.grid[k][best].x() - c.x()) - want))
+        best = j;
+    }
+    return std::clamp(best, 3, S_.Q - 4) * S_.cs;
+  }
+
+  void bodice_specs(std::vector<PieceSpec>& specs) const {
+    const LeftCurves c = left_curves();
+    const double Qc = S_.Q * S_.cs, Vw = V_of_t(L_.t_waist), Vb = V_of_t(L_.t_bust), Vtop = S_.V.back();
+    const double P = 4 * Qc;  // period of U
+    const Points2 side_left = column_points(Qc, Vw, c.v_armpit);
+    const Points2 side_right = column_points(-Qc, c.v_armpit, Vw);
+    // Front.
+    PieceSpec f{"bodice_front", {}, 0, -Qc, Qc, Vw, Vtop, {}};
+    f.loop = {{"hem", row_points(Vw, -Qc, Qc)},
+              {"side_left", side_left},
+              {"armhole_front_left", c.armhole_front},
+              {"yoke_front_left", c.yoke_front},
+              {"neckline_front", c.neck_front},
+              {"yoke_front_right", reversed(mirrored(c.yoke_front))},
+              {"armhole_front_right", reversed(mirrored(c.armhole_front))},
+              {"side_right", side_right}};
+    const double ub = bust_column(), apex = std::max(Vb - 25, Vw + 3 * opts_.grid_spacing_mm);
+    const double ub2 = std::round(0.5 * ub / S_.cs) * S_.cs;
+    const double side_apex = std::max(ub + 25, 0.5 * (ub + Qc));
+    f.darts = {{{{"dart_left", ub, Vw, apex}, {"dart_right", -ub, Vw, apex}}},
+               {{{"dart_side_left", Vb, Qc, side_apex, true}, {"dart_side_right", Vb, -Qc, -side_apex, true}}},
+               {{{"dart_left_2", ub2, Vw, apex - 15}, {"dart_right_2", -ub2, Vw, apex - 15}}}};
+    specs.push_back(f);
+    // Back: U from the left side (Q) over the centre back (2Q) to the right side (3Q).
+    PieceSpec b{"bodice_back", {}, 2 * Qc, Qc, 3 * Qc, Vw, Vtop, {}};
+    b.loop = {{"hem", row_points(Vw, Qc, 3 * Qc)},
+              {"side_right", shifted(reversed(side_right), P)},
+              {"armhole_back_right", shifted(reversed(mirrored(c.armhole_back)), P)},
+              {"yoke_back_right", shifted(mirrored(c.yoke_back), P)},
+              {"neckline_back", c.neck_back},
+              {"yoke_back_left", reversed(c.yoke_back)},
+              {"armhole_back_left", c.armhole_back},
+              {"side_left", reversed(side_left)}};
+    const double back_apex = Vw + 0.6 * (c.v_armpit - Vw);
+    const double d1 = std::round(0.5 * S_.Q) * S_.cs, d2 = std::round(0.25 * S_.Q) * S_.cs;
+    b.darts = {{{{"dart_left", 2 * Qc - d1, Vw, back_apex}, {"dart_right", 2 * Qc + d1, Vw, back_apex}}},
+               {{{"dart_left_2", 2 * Qc - d2, Vw, back_apex - 20}, {"dart_right_2", 2 * Qc + d2, Vw, back_apex - 20}}}};
+    specs.push_back(b);
+    // Shoulder pieces between the yoke seams, over the shoulder line.
+    PieceSpec sl{"shoulder_left", {}, Qc, 0, 2 * Qc, V_of_t(L_.t_across) - 10, Vtop, {}};
+    sl.loop = {{"armhole_top_left", c.armhole_top},
+               {"yoke_back_left", c.yoke_back},
+               {"neckline_shoulder_left", c.neck_shoulder},
+               {"yoke_front_left", reversed(c.yoke_front)}};
+    specs.push_back(sl);
+    PieceSpec sr{"shoulder_right", {}, -Qc, -2 * Qc, 0, sl.v_lo, Vtop, {}};
+    sr.loop = {{"armhole_top_right", reversed(mirrored(c.armhole_top))},
+               {"yoke_front_right", mirrored(c.yoke_front)},
+               {"neckline_shoulder_right", reversed(mirrored(c.neck_shoulder))},
+               {"yoke_back_right", reversed(mirrored(c.yoke_back))}};
+    specs.push_back(sr);
+  }
+
+  void skirt_specs(std::vector<PieceSpec>& specs) const {
+    const double Qc = S_.Q * S_.cs, Vw = V_of_t(L_.t_waist), Vh = V_of_t(L_.t_hip), Vhem = S_.V.front();
+    const double P = 4 * Qc;
+    const Points2 side_left = column_points(Qc, Vhem, Vw);
+    const Points2 side_right = column_points(-Qc, Vw, Vhem);
+    const double apex = Vw - 0.65 * (Vw - Vh);
+    auto col = [&](double f) { return std::round(f * S_.Q) * S_.cs; };
+    PieceSpec f{"skirt_front", {}, 0, -Qc, Qc, Vhem, Vw, {}};
+    f.loop = {{"hem", row_points(Vhem, -Qc, Qc)},
+              {"side_left", side_left},
+              {"waist", row_points(Vw, Qc, -Qc)},
+              {"side_right", side_right}};
+    f.darts = {{{{"dart_left", col(0.5), Vw, apex}, {"dart_right", -col(0.5), Vw, apex}}},
+               {{{"dart_left_2", col(0.78), Vw, apex + 20}, {"dart_right_2", -col(0.78), Vw, apex + 20}}}};
+    specs.push_back(f);
+    PieceSpec b{"skirt_back", {}, 2 * Qc, Qc, 3 * Qc, Vhem, Vw, {}};
+    b.loop = {{"hem", row_points(Vhem, Qc, 3 * Qc)},
+              {"side_right", shifted(reversed(side_right), P)},
+              {"waist", row_points(Vw, 3 * Qc, Qc)},
+              {"side_left", reversed(side_left)}};
+    b.darts = {{{{"dart_left", 2 * Qc - col(0.4), Vw, apex}, {"dart_right", 2 * Qc + col(0.4), Vw, apex}}},
+               {{{"dart_left_2", 2 * Qc - col(0.72), Vw, apex + 15}, {"dart_right_2", 2 * Qc + col(0.72), Vw, apex + 15}}}};
+    specs.push_back(b);
+  }
+
+  GarmentPiece build_piece(const PieceSpec& spec) {
+    BuiltPiece bp;
+    GarmentPiece& P = bp.piece;
+    P.name = spec.name;
+    // The boundary loop from its curves; shared corners once, tagged with both.
+    std::vector<Vec2> bpts;
+    std::vector<Tags> btags;
+    std::vector<std::string> names;
+    for (const Curve& c : spec.loop) {
+      names.push_back(c.name);
+      for (int i = 0; i < c.pts.rows(); ++i) {
+        const Vec2 p = c.pts.row(i).transpose();
+        if (!bpts.empty() && (bpts.back() - p).norm() < 1e-6) {
+          btags.back().push_back(c.name);
+          continue;
+        }
+        bpts.push_back(p);
+        btags.push_back({c.name});
+      }
+    }
+    if ((bpts.front() - bpts.back()).norm() < 1e-6) {
+      for (const auto& t : btags.back()) btags.front().push_back(t);
+      bpts.pop_back(), btags.pop_back();
+    } else {
+      SARTOR_ASSERT(false, spec.name + ": boundary curves do not close");
+    }
+    Points2 boundary(bpts.size(), 2);
+    for (std::size_t i = 0; i < bpts.size(); ++i) boundary.row(i) = bpts[i].transpose();
+    // Interior points: the grid's columns and rows inside, away from the boundary;
+    // rows off the measurement levels jittered a little in V so no four points
+    // are cocircular (Bowyer-Watson's degenerate case).
+    std::set<long> dart_cols;
+    for (const auto& pair : spec.darts)
+      for (const auto& d : pair)
+        if (!d.along_row) dart_cols.insert(std::lround(d.u / S_.cs));
+    std::vector<Vec2> ipts;
+    std::vector<VertexLock> locks;
+    const int j0 = int(std::floor(spec.u_lo / S_.cs)), j1 = int(std::ceil(spec.u_hi / S_.cs));
+    for (int k = 0; k < int(S_.V.size()); ++k) {
+      if (S_.V[k] < spec.v_lo - 1 || S_.V[k] > spec.v_hi + 1) continue;
+      const double dv = k + 1 < int(S_.V.size()) ? S_.V[k + 1] - S_.V[k] : S_.V[k] - S_.V[k - 1];
+      for (int j = j0; j <= j1; ++j) {
+        Vec2 p(j * S_.cs, S_.V[k]);
+        if (!S_.rows[k].locked) {
+          const unsigned hsh = unsigned(j) * 73856093u ^ unsigned(k) * 19349663u;
+          p.y() += ((hsh % 1000) / 1000.0 - 0.5) * 0.06 * dv;
+        }
+        if (!point_in_polygon(boundary, p)) continue;
+        const double keep = 0.6 * std::min(S_.cs, std::max(dv, 0.5 * S_.cs));
+        bool near = false;
+        for (const Vec2& q : bpts)
+          if ((q - p).norm() < keep) {
+            near = true;
+            break;
+          }
+        if (near) continue;
+        ipts.push_back(p);
+        locks.push_back(S_.rows[k].locked ? VertexLock::fixed
+                        : dart_cols.count(j) ? VertexLock::vertical_only
+                                             : VertexLock::free);
+      }
+    }
+    Points2 interior(ipts.size(), 2);
+    for (std::size_t i = 0; i < ipts.size(); ++i) interior.row(i) = ipts[i].transpose();
+    if (std::getenv("SARTOR_GARMENT_DEBUG")) {
+      for (int i = 0; i < 6 && i < boundary.rows(); ++i) fmt::print(stderr, "{} b{}: {:.2f} {:.2f} [{}]\n", spec.name, i, boundary(i, 0), boundary(i, 1), btags[i][0]);
+      fmt::print(stderr, "cs {:.2f} spacing {:.2f}\n", S_.cs, curve_spacing());
+    }
+    const PieceTriangulation tri = triangulate_piece(spec.name, boundary, interior, locks, opts_.triangulate);
+    P.param = tri.points;
+    P.mesh.faces = tri.faces;
+    P.mesh.vertices.resize(P.param.rows(), 3);
+    for (int v = 0; v < P.param.rows(); ++v) P.mesh.vertices.row(v) = S_.at(P.param(v, 0), P.param(v, 1)).transpose();
+    bp.tags = btags;
+    bp.tags.resize(P.param.rows());
+
+    // Flatten; cut darts pair by pair while the strain is over the limit.
+    auto flatten_now = [&]() {
+      const FlattenResult fr =
+          flatten_piece(P.mesh, P.flat.rows() == P.param.rows() ? P.flat : P.param, opts_.flatten);
+      P.flat = fr.uv;
+      P.strain = fr.strain;
+    };
+    flatten_now();
+    for (const auto& pair : spec.darts) {
+      if (P.strain.max <= opts_.strain_limit && P.strain.rms <= opts_.strain_rms_limit) break;
+      for (const auto& d : pair) cut_dart(bp, d, names);
+      flatten_now();
+    }
+    if (std::getenv("SARTOR_GARMENT_DEBUG") && P.strain.worst_a >= 0)
+      fmt::print(stderr, "{}: worst strain {:.2f}% at param ({:.0f},{:.0f})-({:.0f},{:.0f}), V range {:.0f}..{:.0f}\n", P.name,
+                 100 * P.strain.max, P.param(P.strain.worst_a, 0), P.param(P.strain.worst_a, 1),
+                 P.param(P.strain.worst_b, 0), P.param(P.strain.worst_b, 1), spec.v_lo, spec.v_hi);
+    P.boundary = boundary_loop(P.mesh.faces, int(P.param.rows()), 0);
+    SARTOR_ASSERT(!P.boundary.empty(), spec.name + ": no boundary loop");
+    orient_pattern(P, spec);
+    rebuild_segments(bp, names);
+    for (Dart& d : P.darts) {
+      // Intake: the gap between the two legs at the edge.
+      const BoundarySegment* a = nullptr;
+      const BoundarySegment* b = nullptr;
+      for (const auto& s : P.segments) {
+        if (s.name == d.name + "_a") a = &s;
+        if (s.name == d.name + "_b") b = &s;
+      }
+      if (a && b && a->vertices.size() >= 2 && b->vertices.size() >= 2) {
+        auto edge_end = [&](const BoundarySegment* s) {
+          for (const auto& t : bp.tags[s->vertices.front()])
+            if (t.rfind("dart_", 0) != 0) return s->vertices.front();
+          return s->vertices.back();
+        };
+        d.intake_mm = (P.flat.row(edge_end(a)) - P.flat.row(edge_end(b))).norm();
+        d.length_mm = a->length_3d;
+      }
+    }
+    finish_outline(bp);
+    return P;
+  }
+
+  void cut_dart(BuiltPiece& bp, const PieceSpec::DartSpec& d, std::vector<std::string>& names) {
+    GarmentPiece& P = bp.piece;
+    const double tol = 1e-6 * S_.cs;
+    const bool upward = d.v_apex > d.v_edge;
+    // Along a column the line is U = d.u and the slit runs in V; along a row the
+    // other way round.
+    const int line = d.along_row ? 1 : 0, run = 1 - line;
+    std::vector<int> col;
+    for (int v = 0; v < P.param.rows(); ++v) {
+      if (std::abs(P.param(v, line) - d.u) > tol) continue;
+      const double vv = P.param(v, run);
+      if (upward ? (vv >= d.v_edge - tol) : (vv <= d.v_edge + tol)) col.push_back(v);
+    }
+    std::sort(col.begin(), col.end(), [&](int a, int b) {
+      return upward ? P.param(a, run) < P.param(b, run) : P.param(a, run) > P.param(b, run);
+    });
+    if (col.size() < 3 || std::abs(P.param(col[0], run) - d.v_edge) > tol)
+      throw SolverError("garment piece " + P.name + ": dart " + d.name + " finds no line of vertices");
+    std::size_t apex = 1;
+    while (apex + 1 < col.size() && (upward ? P.param(col[apex], run) < d.v_apex : P.param(col[apex], run) > d.v_apex)) ++apex;
+    // The slit must run along mesh edges.
+    std::set<std::pair<int, int>> edges;
+    for (int f = 0; f < P.mesh.faces.rows(); ++f)
+      for (int e = 0; e < 3; ++e) {
+        const int a = P.mesh.faces(f, e), b = P.mesh.faces(f, (e + 1) % 3);
+        edges.insert({std::min(a, b), std::max(a, b)});
+      }
+    for (std::size_t i = 0; i < apex; ++i)
+      if (!edges.count({std::min(col[i], col[i + 1]), std::max(col[i], col[i + 1])}))
+        throw SolverError("garment piece " + P.name + ": dart " + d.name + " does not follow mesh edges");
+    const std::string ta = d.name + "_a", tb = d.name + "_b";
+    std::map<int, int> dup;
+    const int nv = int(P.param.rows());
+    P.param.conservativeResize(nv + int(apex), 2);
+    const bool warm = P.flat.rows() == nv;  // the next flattening starts from this one
+    if (warm) P.flat.conservativeResize(nv + int(apex), 2);
+    P.mesh.vertices.conservativeResize(nv + int(apex), 3);
+    for (std::size_t i = 0; i < apex; ++i) {
+      const int v = col[i], w = nv + int(i);
+      dup[v] = w;
+      P.param.row(w) = P.param.row(v);
+      if (warm) P.flat.row(w) = P.flat.row(v);
+      P.mesh.vertices.row(w) = P.mesh.vertices.row(v);
+      Tags t = i == 0 ? bp.tags[v] : Tags{};
+      t.push_back(tb);
+      bp.tags.push_back(t);
+      bp.tags[v].push_back(ta);
+    }
+    bp.tags[col[apex]].push_back(ta);
+    bp.tags[col[apex]].push_back(tb);
+    for (int f = 0; f < P.mesh.faces.rows(); ++f) {
+      Vec2 c = Vec2::Zero();
+      bool touches = false;
+      for (int e = 0; e < 3; ++e) {
+        c += P.param.row(P.mesh.faces(f, e)).transpose() / 3;
+        touches = touches || dup.count(P.mesh.faces(f, e));
+      }
+      if (!touches || c[line] < d.u) continue;
+      for (int e = 0; e < 3; ++e)
+        if (auto it = dup.find(P.mesh.faces(f, e)); it != dup.end()) P.mesh.faces(f, e) = it->second;
+    }
+    names.push_back(ta), names.push_back(tb);
+    P.darts.push_back({d.name, d.along_row ? d.v_edge : d.u, 0, 0});
+  }
+
+  // Grain along +y: the pattern turned so the cloth's vertical (V) runs up.
+  void orient_pattern(GarmentPiece& P, const PieceSpec& spec) const {
+    (void)spec;
+    Vec2 up = Vec2::Zero();
+    for (int f = 0; f < P.mesh.faces.rows(); ++f) {
+      const int a = P.mesh.faces(f, 0), b = P.mesh.faces(f, 1), c = P.mesh.faces(f, 2);
+      Eigen::Matrix2d Pm, Um;
+      Pm << (P.param.row(b) - P.param.row(a)).transpose(), (P.param.row(c) - P.param.row(a)).transpose();
+      Um << (P.flat.row(b) - P.flat.row(a)).transpose(), (P.flat.row(c) - P.flat.row(a)).transpose();
+      const double area = std::abs(Pm.determinant());
+      if (area < 1e-12) continue;
+      up += area * (Um * Pm.inverse()).col(1);
+    }
+    const double ang = kPi / 2 - std::atan2(up.y(), up.x());
+    Eigen::Matrix2d rot;
+    rot << std::cos(ang), -std::sin(ang), std::sin(ang), std::cos(ang);
+    Points2 flat = (P.flat * rot.transpose()).eval();
+    const Vec2 lo = flat.colwise().minCoeff().transpose();
+    flat.rowwise() -= lo.transpose();
+    P.flat = flat;
+  }
+
+  // Cut line, grain line and notches on the pattern.
+  void finish_outline(BuiltPiece& bp) const {
+    GarmentPiece& P = bp.piece;
+    const double sa = opts_.seam_allowance_mm;
+    auto is_dart_only = [&](int v) {
+      for (const auto& t : bp.tags[v])
+        if (t.rfind("dart_", 0) != 0) return false;
+      return !bp.tags[v].empty();
+    };
+    std::vector<Vec2> sew;
+    for (int v : P.boundary)
+      if (!is_dart_only(v)) sew.push_back(P.flat.row(v).transpose());
+    const int n = int(sew.size());
+    auto edge_normal = [](const Vec2& a, const Vec2& b) {
+      const Vec2 d = (b - a).normalized();
+      return Vec2(d.y(), -d.x());
+    };
+    P.cut_line.resize(n, 2);
+    for (int i = 0; i < n; ++i) {
+      const Vec2 n0 = edge_normal(sew[(i + n - 1) % n], sew[i]), n1 = edge_normal(sew[i], sew[(i + 1) % n]);
+      Vec2 m = n0 + n1;
+      if (m.norm() < 1e-9) m = n1;
+      m.normalize();
+      const double c = std::max(m.dot(n1), 1.0 / 3);
+      P.cut_line.row(i) = (sew[i] + m * (sa / c)).transpose();
+    }
+    // Grain: through the middle of the piece, along +y, 60% of its height.
+    const Vec2 lo = P.flat.colwise().minCoeff().transpose(), hi = P.flat.colwise().maxCoeff().transpose();
+    const double x = 0.5 * (lo.x() + hi.x());
+    P.grain = {Vec2(x, lo.y() + 0.2 * (hi.y() - lo.y())), Vec2(x, lo.y() + 0.8 * (hi.y() - lo.y()))};
+    // Notches: the middle of every seam segment, and the legs of each dart.
+    const double depth = std::min(6.0, sa);
+    auto notch_at = [&](const Vec2& p, const Vec2& nrm) {
+      P.notches.push_back({p + nrm * sa, p + nrm * (sa - depth)});
+    };
+    for (const auto& s : P.segments) {
+      if (s.vertices.size() < 2 || s.name.rfind("dart_", 0) == 0 || s.name.rfind("neckline", 0) == 0 ||
+          s.name.rfind("armhole", 0) == 0 || (s.name == "hem" && P.name.rfind("skirt", 0) == 0))
+        continue;
+      double half = 0.5 * s.length_2d, acc = 0;
+      for (std::size_t i = 0; i + 1 < s.vertices.size(); ++i) {
+        const Vec2 a = P.flat.row(s.vertices[i]).transpose(), b = P.flat.row(s.vertices[i + 1]).transpose();
+        const double l = (b - a).norm();
+        if (l < 1e-9) continue;
+        if (acc + l >= half) {
+          notch_at(a + (b - a) * ((half - acc) / l), edge_normal(a, b));
+          break;
+        }
+        acc += l;
+      }
+    }
+    for (const auto& s : P.segments) {
+      if (s.name.rfind("dart_", 0) != 0 || s.vertices.size() < 2) continue;
+      // The leg's end on the piece's edge (the vertex that also has an edge tag).
+      const bool first_on_edge = !is_dart_only(s.vertices.front());
+      const int v = first_on_edge ? s.vertices.front() : s.vertices.back();
+      const int w = first_on_edge ? s.vertices[1] : s.vertices[s.vertices.size() - 2];
+      const Vec2 p = P.flat.row(v).transpose(), along = (p - P.flat.row(w).transpose()).normalized();
+      notch_at(p, along);
+    }
+  }
+
+  // Weld the pieces where their seams meet (identical points on the surface).
+  void stitch(Garment& g) const {
+    std::map<std::array<long long, 3>, int> index;
+    std::vector<Vec3> verts;
+    std::vector<std::array<int, 3>> faces;
+    for (const auto& p : g.pieces) {
+      std::vector<int> remap(p.mesh.vertices.rows());
+      for (int v = 0; v < p.mesh.vertices.rows(); ++v) {
+        const Vec3 x = p.mesh.vertices.row(v).transpose();
+        const std::array<long long, 3> key{std::llround(x.x() * 1e4), std::llround(x.y() * 1e4), std::llround(x.z() * 1e4)};
+        auto [it, fresh] = index.emplace(key, int(verts.size()));
+        if (fresh) verts.push_back(x);
+        remap[v] = it->second;
+      }
+      for (int f = 0; f < p.mesh.faces.rows(); ++f)
+        faces.push_back({remap[p.mesh.faces(f, 0)], remap[p.mesh.faces(f, 1)], remap[p.mesh.faces(f, 2)]});
+    }
+    g.stitched.vertices.resize(verts.size(), 3);
+    for (std::size_t i = 0; i < verts.size(); ++i) g.stitched.vertices.row(i) = verts[i].transpose();
+    g.stitched.faces.resize(faces.size(), 3);
+    for (std::size_t i = 0; i < faces.size(); ++i) g.stitched.faces.row(i) << faces[i][0], faces[i][1], faces[i][2];
+    // Open edges form the garment's openings; count their loops.
+    std::map<std::pair<int, int>, int> count;
+    for (const auto& f : faces)
+      for (int e = 0; e < 3; ++e) ++count[{std::min(f[e], f[(e + 1) % 3]), std::max(f[e], f[(e + 1) % 3])}];
+    std::vector<int> parent(verts.size());
+    for (std::size_t i = 0; i < parent.size(); ++i) parent[i] = int(i);
+    std::function<int(int)> find = [&](int x) { return parent[x] == x ? x : parent[x] = find(parent[x]); };
+    std::set<int> on_boundary;
+    for (const auto& [e, c] : count)
+      if (c == 1) {
+        on_boundary.insert(e.first), on_boundary.insert(e.second);
+        parent[find(e.first)] = find(e.second);
+      }
+    std::set<int> roots;
+    for (int v : on_boundary) roots.insert(find(v));
+    g.stitched_boundary_loops = int(roots.size());
+  }
+
+  GarmentOptions opts_;
+  BodyRings rings_;
+  BodyMeasurement meas_;
+  Levels L_{};
+  Surface S_;
+  double armhole_half_columns_ = 4;
+};
+
+void validate(const GarmentOptions& o) {
+  auto need = [](bool ok, const std::string& what) {
+    if (!ok) throw InvalidInputError("garment options: violated constraint " + what);
+  };
+  need(o.ease.bust >= 0 && o.ease.bust <= 400, "0 <= ease.bust <= 400 mm");
+  need(o.ease.waist >= 0 && o.ease.waist <= 400, "0 <= ease.waist <= 400 mm");
+  need(o.ease.hip >= 0 && o.ease.hip <= 400, "0 <= ease.hip <= 400 mm");
+  need(o.seam_allowance_mm >= 0 && o.seam_allowance_mm <= 50, "0 <= seam_allowance <= 50 mm");
+  need(o.grid_spacing_mm >= 4 && o.grid_spacing_mm <= 40, "4 <= grid_spacing <= 40 mm");
+  need(o.armhole_drop_mm >= 0 && o.armhole_drop_mm <= 80, "0 <= armhole_drop <= 80 mm");
+  need(o.front_neck_drop_mm >= 0 && o.front_neck_drop_mm <= 120, "0 <= front_neck_drop <= 120 mm");
+  need(o.back_neck_drop_mm >= 0 && o.back_neck_drop_mm <= 60, "0 <= back_neck_drop <= 60 mm");
+  need(o.skirt_length_mm >= 0, "skirt_length >= 0 mm");
+  need(o.strain_limit > 0 && o.strain_rms_limit > 0, "strain limits > 0");
+  need(o.flatten.iterations >= 1, "flatten.iterations >= 1");
+}
+
+}  // namespace
+
+Garment make_garment(const FeatureModel& model, const GarmentOptions& opts) {
+  const auto t0 = std::chrono::steady_clock::now();
+  validate(opts);
+  validate_model(BodyTemplate::builtin().topology(), model);
+  GarmentBuilder builder(model, opts);
+  Garment g = builder.build();
+  g.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return g;
+}
+
+std::string Garment::brief_report() const {
+  std::string s = fmt::format("{} garment: {} pieces, {:.2f} s\n", to_string(type), pieces.size(), seconds);
+  for (const auto& p : pieces)
+    s += fmt::format("  {:<16} {:5d} vertices {:5d} triangles, {} darts, strain rms {:.2f}% max {:.2f}%, area {:+.2f}%\n",
+                     p.name, int(p.mesh.vertices.rows()), int(p.mesh.faces.rows()), p.darts.size(),
+                     100 * p.strain.rms, 100 * p.strain.max, 100 * p.strain.area_change);
+  for (const auto& m : seams)
+    s += fmt::format("  seam {}.{} / {}.{}: {:.2f} / {:.2f} mm\n", m.piece_a, m.segment_a, m.piece_b, m.segment_b,
+                     m.length_a, m.length_b);
+  for (const auto& c : girths)
+    s += fmt::format("  {} girth: body {:.1f} + ease {:.1f} = {:.1f}, garment {:.1f} mm\n", c.level, c.body, c.ease,
+                     c.body + c.ease, c.garment);
+  return s;
+}
+
+}  // namespace sartor::modeling

@@ -1,0 +1,82 @@
+// Garment benchmark: for synthetic bodies of both sexes, every garment type
+// (bodice, skirt, dress) with the default ease: garment girth against body girth
+// plus ease at bust, waist and hip, the length difference of every sewn seam in
+// 2D, the flattening strain and area change of every piece, and the time per
+// garment (body synthesis not included).
+//
+//   build/tests/bench_garment [--per-sex N] [--seed S] [--verbose]
+#include <fmt/core.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "modeling/garment/make_garment.h"
+#include "modeling/synth/population.h"
+#include "modeling/synth/synthesize_body.h"
+
+using namespace sartor::modeling;
+
+namespace {
+double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, std::size_t(q * double(v.size())))];
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  int per_sex = 5;
+  unsigned seed = 3;
+  bool verbose = false;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--per-sex") && i + 1 < argc) per_sex = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) seed = unsigned(std::atoi(argv[++i]));
+    else if (!std::strcmp(argv[i], "--verbose")) verbose = true;
+  }
+  std::vector<double> girth_err, seam_err, rms, maxs, area, secs;
+  int garments = 0, failed = 0, pieces_over = 0, pieces = 0;
+  for (Sex sex : {Sex::female, Sex::male}) {
+    const auto people = sample_people(builtin_population(), sex, per_sex, seed);
+    for (std::size_t i = 0; i < people.size(); ++i) {
+      const SynthesisResult body = synthesize_body(people[i]);
+      for (GarmentType type : {GarmentType::bodice, GarmentType::skirt, GarmentType::dress}) {
+        try {
+          const Garment g = make_garment(body.model, {.type = type});
+          ++garments;
+          secs.push_back(g.seconds);
+          for (const auto& c : g.girths) girth_err.push_back(std::abs(c.garment - c.body - c.ease));
+          for (const auto& s : g.seams) seam_err.push_back(std::abs(s.length_a - s.length_b));
+          for (const auto& p : g.pieces) {
+            rms.push_back(p.strain.rms), maxs.push_back(p.strain.max), area.push_back(p.strain.area_change);
+            ++pieces;
+            if (p.strain.rms > 0.01 || p.strain.max > 0.03 || p.strain.area_change > 0.01) ++pieces_over;
+          }
+          if (verbose) fmt::print("{} {} {}\n{}", sex == Sex::female ? "female" : "male", i, to_string(type), g.brief_report());
+        } catch (const std::exception& e) {
+          ++failed;
+          fmt::print("{} {} {}: failed: {}\n", sex == Sex::female ? "female" : "male", i, to_string(type), e.what());
+        }
+      }
+    }
+  }
+  fmt::print("garments: {} made, {} failed\n", garments, failed);
+  fmt::print("girth |garment - (body + ease)|: median {:.3f} mm, max {:.3f} mm\n", quantile(girth_err, 0.5),
+             girth_err.empty() ? NAN : *std::max_element(girth_err.begin(), girth_err.end()));
+  fmt::print("sewn seams |length a - length b| in 2D: median {:.3f} mm, p95 {:.3f} mm, max {:.3f} mm ({} seams)\n",
+             quantile(seam_err, 0.5), quantile(seam_err, 0.95),
+             seam_err.empty() ? NAN : *std::max_element(seam_err.begin(), seam_err.end()), seam_err.size());
+  fmt::print("strain RMS per piece: median {:.2f}%, max {:.2f}%\n", 100 * quantile(rms, 0.5),
+             rms.empty() ? NAN : 100 * *std::max_element(rms.begin(), rms.end()));
+  fmt::print("strain max per piece: median {:.2f}%, max {:.2f}%\n", 100 * quantile(maxs, 0.5),
+             maxs.empty() ? NAN : 100 * *std::max_element(maxs.begin(), maxs.end()));
+  fmt::print("area change per piece: median {:.2f}%, max {:.2f}%\n", 100 * quantile(area, 0.5),
+             area.empty() ? NAN : 100 * *std::max_element(area.begin(), area.end()));
+  fmt::print("pieces over a limit (rms 1%, max 3%, area 1%): {} of {}\n", pieces_over, pieces);
+  fmt::print("time per garment: median {:.3f} s, max {:.3f} s\n", quantile(secs, 0.5),
+             secs.empty() ? NAN : *std::max_element(secs.begin(), secs.end()));
+  return failed ? 1 : 0;
+}
