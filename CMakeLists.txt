@@ -127,6 +127,7 @@ add_executable(sartor
   cli/cmd_scan_sim.cpp
   cli/cmd_export.cpp
   cli/cmd_population_summary.cpp
+  cli/cmd_garment.cpp
 )
 target_compile_options(sartor PRIVATE ${SARTOR_WARNINGS})
 target_compile_definitions(sartor PRIVATE SARTOR_VERSION="${PROJECT_VERSION}")

@@ -47,6 +47,13 @@ sartor_test(scan_test
 sartor_test(db_test db/database_test.cpp)
 sartor_test(surrogate_test surrogate/shape_space_test.cpp)
 sartor_test(cli_test cli/cli_test.cpp)
+sartor_test(garment_test
+  modeling/garment/bspline_test.cpp
+  modeling/garment/triangulate_test.cpp
+  modeling/garment/flatten_test.cpp
+  modeling/garment/make_garment_test.cpp
+  modeling/garment/write_garment_test.cpp
+  cli/garment_cli_test.cpp)
 
 if(SARTOR_BUILD_BENCHMARKS)
   foreach(b bench_synth bench_scan_prep bench_garment)

@@ -10,7 +10,7 @@ namespace sartor::modeling {
 /// Options for flatten_piece.
 struct FlattenOptions {
   int iterations = 60;            ///< local-global iterations
-  double boundary_weight = 10;    ///< weight of boundary edges against interior ones (keeps seam lengths)
+  double boundary_weight = 100;    ///< weight of boundary edges against interior ones (keeps seam lengths)
   double tolerance = 1e-9;        ///< stop when the energy changes by less than this fraction
 };
 

@@ -339,15 +339,6 @@ Surface build_surface(const BodyRings& R, const BodyTemplate& T, const Levels& L
     S.V[k] = S.V[k - 1] + d / S.N;
   }
   (void)T;
-  if (std::getenv("SARTOR_GARMENT_DEBUG"))
-    for (std::size_t k = 0; k < rows.size(); ++k) {
-      Points2 r2(S.N, 2);
-      for (int j = 0; j < S.N; ++j) r2.row(j) = S.grid[k][j].head<2>().transpose();
-      fmt::print(stderr, "row {} t {:.3f} z {:.1f} V {:.1f} horiz {} lock {} girth2d {:.1f} col0 ({:.0f},{:.0f},{:.0f}) colQ ({:.0f},{:.0f},{:.0f})\n", k, rows[k].t, rows[k].z, S.V[k],
-                 rows[k].horizontal, rows[k].locked, polygon_perimeter(r2), S.grid[k][0].x(), S.grid[k][0].y(), S.grid[k][0].z(),
-                 S.grid[k][S.Q].x(), S.grid[k][S.Q].y(), S.grid[k][S.Q].z());
-    }
-  return S;
 }
 
 // ---------------------------------------------------------------------------
@@ -606,21 +597,16 @@ class GarmentBuilder {
     return c;
   }
 
+  // U of the bust point: its distance from the centre front across the chest
+  // (the front between the bust points is nearly flat).
   double bust_column() const {
     const int k = S_.row_of_t(L_.t_bust);
     const Vec3 bp = meas_.landmarks.at("bust_left");
     Vec3 c = Vec3::Zero();
     for (const auto& p : S_.grid[k]) c += p;
     c /= S_.N;
-    const double want = std::atan2(bp.y() - c.y(), bp.x() - c.x());
-    int best = 1;
-    for (int j = 1; j < S_.Q; ++j) {
-      const Vec3 d = S_.grid[k][j] - c;
-      if (std::abs(std::atan2(d.y(), d.x()) - want) <
-          std::abs(std::atan2(S_.grid[k][best].y() - c.y(), S_.grid[k][best].x() - c.x()) - want))
-        best = j;
-    }
-    return std::clamp(best, 3, S_.Q - 4) * S_.cs;
+    const int j = int(std::lround(std::abs(bp.y() - c.y()) / S_.cs));
+    return std::clamp(j, 3, S_.Q - 5) * S_.cs;
   }
 
   void bodice_specs(std::vector<PieceSpec>& specs) const {
@@ -639,9 +625,10 @@ class GarmentBuilder {
               {"yoke_front_right", reversed(mirrored(c.yoke_front))},
               {"armhole_front_right", reversed(mirrored(c.armhole_front))},
               {"side_right", side_right}};
-    const double ub = bust_column(), apex = std::max(Vb - 25, Vw + 3 * opts_.grid_spacing_mm);
+    // Darts end close to the bust point, where the cloth's cone has its apex.
+    const double ub = bust_column(), apex = std::max(Vb - 10, Vw + 3 * opts_.grid_spacing_mm);
     const double ub2 = std::round(0.5 * ub / S_.cs) * S_.cs;
-    const double side_apex = std::max(ub + 25, 0.5 * (ub + Qc));
+    const double side_apex = ub + 1.5 * S_.cs;
     f.darts = {{{{"dart_left", ub, Vw, apex}, {"dart_right", -ub, Vw, apex}}},
                {{{"dart_side_left", Vb, Qc, side_apex, true}, {"dart_side_right", Vb, -Qc, -side_apex, true}}},
                {{{"dart_left_2", ub2, Vw, apex - 15}, {"dart_right_2", -ub2, Vw, apex - 15}}}};
@@ -681,7 +668,8 @@ class GarmentBuilder {
     const double P = 4 * Qc;
     const Points2 side_left = column_points(Qc, Vhem, Vw);
     const Points2 side_right = column_points(-Qc, Vw, Vhem);
-    const double apex = Vw - 0.65 * (Vw - Vh);
+    const double depth = std::max(0.65 * (Vw - Vh), 3 * opts_.grid_spacing_mm);
+    const double apex = Vw - depth;
     auto col = [&](double f) { return std::round(f * S_.Q) * S_.cs; };
     PieceSpec f{"skirt_front", {}, 0, -Qc, Qc, Vhem, Vw, {}};
     f.loop = {{"hem", row_points(Vhem, -Qc, Qc)},
@@ -689,7 +677,7 @@ class GarmentBuilder {
               {"waist", row_points(Vw, Qc, -Qc)},
               {"side_right", side_right}};
     f.darts = {{{{"dart_left", col(0.5), Vw, apex}, {"dart_right", -col(0.5), Vw, apex}}},
-               {{{"dart_left_2", col(0.78), Vw, apex + 20}, {"dart_right_2", -col(0.78), Vw, apex + 20}}}};
+               {{{"dart_left_2", col(0.78), Vw, Vw - 0.75 * depth}, {"dart_right_2", -col(0.78), Vw, Vw - 0.75 * depth}}}};
     specs.push_back(f);
     PieceSpec b{"skirt_back", {}, 2 * Qc, Qc, 3 * Qc, Vhem, Vw, {}};
     b.loop = {{"hem", row_points(Vhem, Qc, 3 * Qc)},
@@ -697,7 +685,7 @@ class GarmentBuilder {
               {"waist", row_points(Vw, 3 * Qc, Qc)},
               {"side_left", reversed(side_left)}};
     b.darts = {{{{"dart_left", 2 * Qc - col(0.4), Vw, apex}, {"dart_right", 2 * Qc + col(0.4), Vw, apex}}},
-               {{{"dart_left_2", 2 * Qc - col(0.72), Vw, apex + 15}, {"dart_right_2", 2 * Qc + col(0.72), Vw, apex + 15}}}};
+               {{{"dart_left_2", 2 * Qc - col(0.72), Vw, Vw - 0.8 * depth}, {"dart_right_2", 2 * Qc + col(0.72), Vw, Vw - 0.8 * depth}}}};
     specs.push_back(b);
   }
 
@@ -765,10 +753,6 @@ class GarmentBuilder {
     }
     Points2 interior(ipts.size(), 2);
     for (std::size_t i = 0; i < ipts.size(); ++i) interior.row(i) = ipts[i].transpose();
-    if (std::getenv("SARTOR_GARMENT_DEBUG")) {
-      for (int i = 0; i < 6 && i < boundary.rows(); ++i) fmt::print(stderr, "{} b{}: {:.2f} {:.2f} [{}]\n", spec.name, i, boundary(i, 0), boundary(i, 1), btags[i][0]);
-      fmt::print(stderr, "cs {:.2f} spacing {:.2f}\n", S_.cs, curve_spacing());
-    }
     const PieceTriangulation tri = triangulate_piece(spec.name, boundary, interior, locks, opts_.triangulate);
     P.param = tri.points;
     P.mesh.faces = tri.faces;
@@ -787,13 +771,10 @@ class GarmentBuilder {
     flatten_now();
     for (const auto& pair : spec.darts) {
       if (P.strain.max <= opts_.strain_limit && P.strain.rms <= opts_.strain_rms_limit) break;
+      if (dart_line(P, pair[0]).empty() || dart_line(P, pair[1]).empty()) continue;
       for (const auto& d : pair) cut_dart(bp, d, names);
       flatten_now();
     }
-    if (std::getenv("SARTOR_GARMENT_DEBUG") && P.strain.worst_a >= 0)
-      fmt::print(stderr, "{}: worst strain {:.2f}% at param ({:.0f},{:.0f})-({:.0f},{:.0f}), V range {:.0f}..{:.0f}\n", P.name,
-                 100 * P.strain.max, P.param(P.strain.worst_a, 0), P.param(P.strain.worst_a, 1),
-                 P.param(P.strain.worst_b, 0), P.param(P.strain.worst_b, 1), spec.v_lo, spec.v_hi);
     P.boundary = boundary_loop(P.mesh.faces, int(P.param.rows()), 0);
     SARTOR_ASSERT(!P.boundary.empty(), spec.name + ": no boundary loop");
     orient_pattern(P, spec);
@@ -820,6 +801,26 @@ class GarmentBuilder {
     return P;
   }
 
+  // The vertices a dart's slit runs through, from its edge vertex on; empty when
+  // the piece has no edge vertex or no line of vertices there (then the dart
+  // does not fit this body, e.g. a bust level above the garment's armhole).
+  std::vector<int> dart_line(const GarmentPiece& P, const PieceSpec::DartSpec& d) const {
+    const double tol = 1e-6 * S_.cs;
+    const bool upward = d.v_apex > d.v_edge;
+    const int line = d.along_row ? 1 : 0, run = 1 - line;
+    std::vector<int> col;
+    for (int v = 0; v < P.param.rows(); ++v) {
+      if (std::abs(P.param(v, line) - d.u) > tol) continue;
+      const double vv = P.param(v, run);
+      if (upward ? (vv >= d.v_edge - tol) : (vv <= d.v_edge + tol)) col.push_back(v);
+    }
+    std::sort(col.begin(), col.end(), [&](int a, int b) {
+      return upward ? P.param(a, run) < P.param(b, run) : P.param(a, run) > P.param(b, run);
+    });
+    if (col.size() < 3 || std::abs(P.param(col[0], run) - d.v_edge) > tol) return {};
+    return col;
+  }
+
   void cut_dart(BuiltPiece& bp, const PieceSpec::DartSpec& d, std::vector<std::string>& names) {
     GarmentPiece& P = bp.piece;
     const double tol = 1e-6 * S_.cs;
@@ -837,7 +838,8 @@ class GarmentBuilder {
       return upward ? P.param(a, run) < P.param(b, run) : P.param(a, run) > P.param(b, run);
     });
     if (col.size() < 3 || std::abs(P.param(col[0], run) - d.v_edge) > tol)
-      throw SolverError("garment piece " + P.name + ": dart " + d.name + " finds no line of vertices");
+      throw SolverError(fmt::format("garment piece {}: dart {} finds no line of vertices ({} on the line, first at {:.2f}, edge at {:.2f})",
+                                    P.name, d.name, col.size(), col.empty() ? 0.0 : P.param(col[0], run), d.v_edge));
     std::size_t apex = 1;
     while (apex + 1 < col.size() && (upward ? P.param(col[apex], run) < d.v_apex : P.param(col[apex], run) > d.v_apex)) ++apex;
     // The slit must run along mesh edges.

@@ -36,7 +36,7 @@ struct Ease {
 /// Options for make_garment.
 struct GarmentOptions {
   GarmentType type = GarmentType::bodice;
-  Ease ease;
+  Ease ease{};
   double seam_allowance_mm = 10;   ///< cut line outside the sew line, mm
   double grid_spacing_mm = 12;     ///< interior point spacing of the triangulation, mm
   double armhole_drop_mm = 20;     ///< garment armhole below the body's armpit, mm
@@ -45,8 +45,8 @@ struct GarmentOptions {
   double skirt_length_mm = 0;      ///< waist to hem; 0: half-way between crotch and knee
   double strain_limit = 0.03;      ///< largest edge strain a pattern may have before a dart is cut
   double strain_rms_limit = 0.01;  ///< RMS edge strain a pattern may have before a dart is cut
-  TriangulateOptions triangulate;
-  FlattenOptions flatten;
+  TriangulateOptions triangulate{};
+  FlattenOptions flatten{};
 };
 
 /// A dart: a slit from a piece's edge to an apex, opened by the flattening.

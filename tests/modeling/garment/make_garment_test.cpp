@@ -1,0 +1,149 @@
+#include "modeling/garment/make_garment.h"
+
+#include <gtest/gtest.h>
+
+#include <map>
+#include <set>
+
+#include "modeling/body/measure.h"
+#include "modeling/core/errors.h"
+#include "tests/helpers.h"
+#include "tests/modeling/garment/garment_fixture.h"
+
+namespace sartor::modeling {
+namespace {
+
+const Garment& dress() {
+  static const Garment g = make_garment(test::garment_test_body(), {.type = GarmentType::dress});
+  return g;
+}
+
+const GarmentPiece& piece(const Garment& g, const std::string& name) {
+  for (const auto& p : g.pieces)
+    if (p.name == name) return p;
+  throw std::runtime_error("no piece " + name);
+}
+
+TEST(MakeGarment, girths_are_body_girth_plus_ease_within_2_mm) {
+  const Garment& g = dress();
+  const BodyMeasurement m = measure(test::garment_test_body());
+  ASSERT_EQ(g.girths.size(), 3u);
+  const std::map<std::string, double> ease{{"bust", 80}, {"waist", 60}, {"hip", 60}};
+  for (const auto& c : g.girths) {
+    EXPECT_NEAR(c.body, m.values[c.level + "_girth"], 1e-6) << c.level;
+    EXPECT_DOUBLE_EQ(c.ease, ease.at(c.level));
+    EXPECT_NEAR(c.garment, c.body + c.ease, 2.0) << c.level;
+  }
+}
+
+TEST(MakeGarment, ease_per_zone_reaches_the_garment) {
+  const Garment g = make_garment(test::garment_test_body(),
+                                 {.type = GarmentType::skirt, .ease = {.bust = 0, .waist = 20, .hip = 120}});
+  ASSERT_EQ(g.girths.size(), 2u);
+  EXPECT_EQ(g.girths[0].level, "waist");
+  EXPECT_NEAR(g.girths[0].garment, g.girths[0].body + 20, 2.0);
+  EXPECT_NEAR(g.girths[1].garment, g.girths[1].body + 120, 2.0);
+}
+
+TEST(MakeGarment, dress_has_the_pieces_and_openings_of_a_sleeveless_dress) {
+  const Garment& g = dress();
+  std::set<std::string> names;
+  for (const auto& p : g.pieces) names.insert(p.name);
+  EXPECT_EQ(names, (std::set<std::string>{"bodice_front", "bodice_back", "shoulder_left", "shoulder_right",
+                                          "skirt_front", "skirt_back"}));
+  // Stitched along every seam, the garment is open at the neck, the two
+  // armholes and the hem only.
+  EXPECT_EQ(g.stitched_boundary_loops, 4);
+  const Garment skirt = make_garment(test::garment_test_body(), {.type = GarmentType::skirt});
+  EXPECT_EQ(skirt.stitched_boundary_loops, 2);  // waist and hem
+}
+
+TEST(MakeGarment, patterns_are_unfolded_and_close_to_their_3d_pieces) {
+  for (const auto& p : dress().pieces) {
+    EXPECT_EQ(p.strain.folded, 0) << p.name;
+    EXPECT_LT(p.strain.rms, 0.05) << p.name;
+    EXPECT_LT(p.strain.area_change, 0.03) << p.name;
+    EXPECT_EQ(p.flat.rows(), p.mesh.vertices.rows());
+    EXPECT_GE(p.flat.minCoeff(), -1e-9) << p.name;  // laid out from the origin
+  }
+  // The front skirt is nearly developable once its darts are in.
+  const GarmentPiece& sf = piece(dress(), "skirt_front");
+  EXPECT_LE(sf.strain.rms, 0.01);
+  EXPECT_LE(sf.strain.area_change, 0.01);
+}
+
+TEST(MakeGarment, darts_open_where_the_bodice_needs_them) {
+  const GarmentPiece& front = piece(dress(), "bodice_front");
+  ASSERT_GE(front.darts.size(), 2u);
+  for (const auto& d : front.darts) {
+    EXPECT_GT(d.intake_mm, 0.0) << d.name;
+    EXPECT_GT(d.length_mm, 30.0) << d.name;
+  }
+  // The first pair (waist darts under the bust points) takes in the most.
+  EXPECT_GT(front.darts[0].intake_mm, 5.0);
+  EXPECT_GT(front.darts[1].intake_mm, 5.0);
+  // Without them the front would strain more.
+  GarmentOptions no_darts{.type = GarmentType::bodice};
+  no_darts.strain_limit = 10, no_darts.strain_rms_limit = 10;  // never over the limit: no darts cut
+  const Garment plain = make_garment(test::garment_test_body(), no_darts);
+  const GarmentPiece& plain_front = piece(plain, "bodice_front");
+  EXPECT_TRUE(plain_front.darts.empty());
+  EXPECT_GT(plain_front.strain.rms, front.strain.rms);
+}
+
+TEST(MakeGarment, sewn_seams_agree_with_their_shared_3d_length) {
+  const Garment& g = dress();
+  EXPECT_GE(g.seams.size(), 10u);
+  for (const auto& s : g.seams) {
+    // Both sides come from the same points on the cloth surface; on the
+    // patterns they differ only by the flattening's strain along the edge.
+    const double mean = 0.5 * (s.length_a + s.length_b);
+    EXPECT_GT(mean, 20) << s.piece_a << "." << s.segment_a;
+    EXPECT_LT(std::abs(s.length_a - s.length_b), 0.04 * mean) << s.piece_a << "." << s.segment_a;
+  }
+  // The bodice's side seams: within 1 mm (the target, which the more
+  // strained yoke, skirt-side and waist seams do not all meet yet; see
+  // bench_garment).
+  for (const auto& s : g.seams) {
+    if (s.piece_a == "bodice_front" && s.segment_a.rfind("side", 0) == 0) {
+      EXPECT_LT(std::abs(s.length_a - s.length_b), 1.0) << s.piece_a << "." << s.segment_a;
+    }
+  }
+}
+
+TEST(MakeGarment, cut_line_lies_outside_the_sew_line_by_the_seam_allowance) {
+  const Garment g = make_garment(test::garment_test_body(), {.type = GarmentType::skirt, .seam_allowance_mm = 15});
+  for (const auto& p : g.pieces) {
+    ASSERT_GT(p.cut_line.rows(), 3);
+    // Areas: the cut polygon is larger by about perimeter x allowance.
+    auto area = [](const Points2& q) {
+      double a = 0;
+      for (int i = 0; i < q.rows(); ++i) {
+        const int j = (i + 1) % q.rows();
+        a += q(i, 0) * q(j, 1) - q(j, 0) * q(i, 1);
+      }
+      return 0.5 * a;
+    };
+    Points2 sew(p.boundary.size(), 2);
+    for (std::size_t i = 0; i < p.boundary.size(); ++i) sew.row(i) = p.flat.row(p.boundary[i]);
+    double perimeter = 0;
+    for (int i = 0; i < p.cut_line.rows(); ++i) perimeter += (p.cut_line.row((i + 1) % p.cut_line.rows()) - p.cut_line.row(i)).norm();
+    const double grow = area(p.cut_line) - area(sew);
+    EXPECT_GT(grow, 0.8 * 15 * (perimeter - 2 * M_PI * 15)) << p.name;
+    EXPECT_FALSE(p.notches.empty()) << p.name;
+  }
+}
+
+TEST(MakeGarment, rejects_bad_options) {
+  const FeatureModel& body = test::garment_test_body();
+  EXPECT_TRUE(test::throws_with<InvalidInputError>(
+      [&] { make_garment(body, {.ease = {.bust = -5}}); }, {"ease.bust"}));
+  EXPECT_TRUE(test::throws_with<InvalidInputError>(
+      [&] { make_garment(body, {.grid_spacing_mm = 1}); }, {"grid_spacing"}));
+  EXPECT_TRUE(test::throws_with<InvalidInputError>(
+      [&] { make_garment(body, {.type = GarmentType::skirt, .skirt_length_mm = 50}); }, {"skirt length", "above the hip"}));
+  EXPECT_TRUE(test::throws_with<InvalidInputError>([&] { parse_garment_type("coat"); }, {"coat"}));
+}
+
+}  // namespace
+}  // namespace sartor::modeling
