@@ -339,6 +339,7 @@ Surface build_surface(const BodyRings& R, const BodyTemplate& T, const Levels& L
     S.V[k] = S.V[k - 1] + d / S.N;
   }
   (void)T;
+  return S;
 }
 
 // ---------------------------------------------------------------------------
