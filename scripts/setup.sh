@@ -45,6 +45,7 @@ packages=(
   cmake ninja-build g++
   libeigen3-dev libceres-dev libopenmesh-dev libdraco-dev libfmt-dev
   libsqlite3-dev libgtest-dev libcli11-dev nlohmann-json3-dev
+  python3-ezdxf
 )
 missing=()
 for p in "${packages[@]}"; do

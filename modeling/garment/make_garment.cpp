@@ -326,6 +326,19 @@ Surface build_surface(const BodyRings& R, const BodyTemplate& T, const Levels& L
         if ((m - c).norm() > (S.grid[k][j].head<2>() - c).norm()) S.grid[k][j].head<2>() = m;
       }
     }
+  // Cloth has no creases where the body's rings meet: a few umbrella steps along
+  // each column spread the bends over neighbouring rows (measurement rows stay).
+  for (int it = 0; it < opts.surface_smoothing; ++it) {
+    auto next = S.grid;
+    for (std::size_t k = 1; k + 1 < rows.size(); ++k) {
+      if (rows[k].locked || !rows[k].horizontal) continue;
+      for (int j = 0; j < S.N; ++j) {
+        const Vec3 m = 0.5 * (S.grid[k - 1][j] + S.grid[k + 1][j]);
+        next[k][j].head<2>() = 0.5 * (S.grid[k][j].head<2>() + m.head<2>());
+      }
+    }
+    S.grid = std::move(next);
+  }
   // Parameter plane: U along the columns at their mean spacing, V the mean
   // distance between rows, so the plane is close to the cloth's lengths.
   double spacing = 0;

@@ -43,6 +43,7 @@ struct GarmentOptions {
   double front_neck_drop_mm = 10;  ///< front neckline below the front neck point, mm
   double back_neck_drop_mm = 4;    ///< back neckline below the cervicale, mm
   double skirt_length_mm = 0;      ///< waist to hem; 0: half-way between crotch and knee
+  int surface_smoothing = 10;      ///< umbrella steps along the cloth's columns (0: none)
   double strain_limit = 0.03;      ///< largest edge strain a pattern may have before a dart is cut
   double strain_rms_limit = 0.01;  ///< RMS edge strain a pattern may have before a dart is cut
   TriangulateOptions triangulate{};

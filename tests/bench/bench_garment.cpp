@@ -8,9 +8,12 @@
 #include <fmt/core.h>
 
 #include <algorithm>
+#include <array>
+#include <map>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <string>
 #include <vector>
 
@@ -37,15 +40,18 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) seed = unsigned(std::atoi(argv[++i]));
     else if (!std::strcmp(argv[i], "--verbose")) verbose = true;
   }
-  std::vector<double> girth_err, seam_err, rms, maxs, area, secs;
+  std::vector<double> girth_err, seam_err, rms, maxs, area, secs, cpu;
   int garments = 0, failed = 0, pieces_over = 0, pieces = 0;
+  std::vector<std::pair<std::string, std::array<double, 3>>> piece_strain;
   for (Sex sex : {Sex::female, Sex::male}) {
     const auto people = sample_people(builtin_population(), sex, per_sex, seed);
     for (std::size_t i = 0; i < people.size(); ++i) {
       const SynthesisResult body = synthesize_body(people[i]);
       for (GarmentType type : {GarmentType::bodice, GarmentType::skirt, GarmentType::dress}) {
         try {
+          const std::clock_t c0 = std::clock();
           const Garment g = make_garment(body.model, {.type = type});
+          cpu.push_back(double(std::clock() - c0) / CLOCKS_PER_SEC);
           ++garments;
           secs.push_back(g.seconds);
           for (const auto& c : g.girths) girth_err.push_back(std::abs(c.garment - c.body - c.ease));
@@ -53,6 +59,7 @@ int main(int argc, char** argv) {
           for (const auto& p : g.pieces) {
             rms.push_back(p.strain.rms), maxs.push_back(p.strain.max), area.push_back(p.strain.area_change);
             ++pieces;
+            piece_strain.push_back({p.name, {p.strain.rms, p.strain.max, p.strain.area_change}});
             if (p.strain.rms > 0.01 || p.strain.max > 0.03 || p.strain.area_change > 0.01) ++pieces_over;
           }
           if (verbose) fmt::print("{} {} {}\n{}", sex == Sex::female ? "female" : "male", i, to_string(type), g.brief_report());
@@ -76,7 +83,18 @@ int main(int argc, char** argv) {
   fmt::print("area change per piece: median {:.2f}%, max {:.2f}%\n", 100 * quantile(area, 0.5),
              area.empty() ? NAN : 100 * *std::max_element(area.begin(), area.end()));
   fmt::print("pieces over a limit (rms 1%, max 3%, area 1%): {} of {}\n", pieces_over, pieces);
-  fmt::print("time per garment: median {:.3f} s, max {:.3f} s\n", quantile(secs, 0.5),
-             secs.empty() ? NAN : *std::max_element(secs.begin(), secs.end()));
+  fmt::print("time per garment: median {:.3f} s, max {:.3f} s wall; median {:.3f} s, max {:.3f} s CPU\n",
+             quantile(secs, 0.5), secs.empty() ? NAN : *std::max_element(secs.begin(), secs.end()),
+             quantile(cpu, 0.5), cpu.empty() ? NAN : *std::max_element(cpu.begin(), cpu.end()));
+  // Per type and piece: how often each target is met.
+  std::map<std::string, std::array<int, 4>> per_piece;  // pieces, rms ok, max ok, area ok
+  for (const auto& [name, s] : piece_strain) {
+    auto& c = per_piece[name];
+    ++c[0];
+    c[1] += s[0] <= 0.01, c[2] += s[1] <= 0.03, c[3] += s[2] <= 0.01;
+  }
+  for (const auto& [name, c] : per_piece)
+    fmt::print("  {:<16} rms<=1%: {:>3}/{:<3} max<=3%: {:>3}/{:<3} area<=1%: {:>3}/{:<3}\n", name, c[1], c[0], c[2], c[0],
+               c[3], c[0]);
   return failed ? 1 : 0;
 }
