@@ -574,6 +574,7 @@ class GarmentBuilder {
     const double Vac = V_of_t(L_.t_across), Vacro = V_of_t(L_.t_acromion), Vtop = S_.V.back();
     c.v_armpit = Vap;
     const double a = (armhole_half_columns_ + 1) * cs, w = 0.5 * a;
+    w_ = w;
     const double h = curve_spacing();
     const CubicBSpline arm(pts2({{Qc, Vap},
                                  {Qc - 0.8 * a, Vap + 0.3 * (Vac - Vap)},
@@ -605,9 +606,28 @@ class GarmentBuilder {
     c.neck_front = CubicBSpline(pts2({Nf, {0.5 * (Qc - w), Vtop - 0.75 * df}, {0, Vtop - df},
                                       {-0.5 * (Qc - w), Vtop - 0.75 * df}, {-(Qc - w), Vtop}}),
                                 false).sample(0, 4, h);
-    c.neck_back = CubicBSpline(pts2({{3 * Qc - w, Vtop}, {2 * Qc + 0.5 * (Qc - w), Vtop - 0.75 * db},
-                                     {2 * Qc, Vtop - db}, {2 * Qc - 0.5 * (Qc - w), Vtop - 0.75 * db}, Nb}),
-                               false).sample(0, 4, h);
+    // The back neckline through every half column exactly, so a neck dart can
+    // start on it.
+    const CubicBSpline neck_back(pts2({{3 * Qc - w, Vtop}, {2 * Qc + 0.5 * (Qc - w), Vtop - 0.75 * db},
+                                       {2 * Qc, Vtop - db}, {2 * Qc - 0.5 * (Qc - w), Vtop - 0.75 * db}, Nb}),
+                                 false);
+    {
+      std::vector<Vec2> pts{neck_back.at(0)};
+      const double half = 0.5 * cs;
+      for (int k = int(std::floor((3 * Qc - w) / half)); k * half > Qc + w; --k) {
+        const double x = k * half;
+        if (x >= pts.back().x() - 0.3 * half || x <= Qc + w + 0.3 * half) continue;
+        double lo = 0, hi = 4;  // x falls along the curve
+        for (int it = 0; it < 60; ++it) {
+          const double mid = 0.5 * (lo + hi);
+          (neck_back.at(mid).x() > x ? lo : hi) = mid;
+        }
+        pts.emplace_back(x, neck_back.at(0.5 * (lo + hi)).y());
+      }
+      pts.push_back(neck_back.at(4));
+      c.neck_back.resize(pts.size(), 2);
+      for (std::size_t i = 0; i < pts.size(); ++i) c.neck_back.row(i) = pts[i].transpose();
+    }
     return c;
   }
 
@@ -659,7 +679,17 @@ class GarmentBuilder {
               {"side_left", reversed(side_left)}};
     const double back_apex = Vw + 0.6 * (c.v_armpit - Vw);
     const double d1 = std::round(0.5 * S_.Q) * S_.cs, d2 = std::round(0.25 * S_.Q) * S_.cs;
+    // Neck darts: from the back neckline down over the top of the shoulder blades.
+    auto neck_v = [&](double u) {
+      for (int i = 0; i < c.neck_back.rows(); ++i)
+        if (std::abs(c.neck_back(i, 0) - u) < 1e-6 * S_.cs) return c.neck_back(i, 1);
+      return -1.0;
+    };
+    const double dn = std::round(0.55 * (S_.Q - (w_ / S_.cs))) * S_.cs;
+    const double neck_apex = Vtop - 0.45 * (Vtop - V_of_t(L_.t_across));
     b.darts = {{{{"dart_left", 2 * Qc - d1, Vw, back_apex}, {"dart_right", 2 * Qc + d1, Vw, back_apex}}},
+               {{{"dart_neck_left", 2 * Qc - dn, neck_v(2 * Qc - dn), neck_apex},
+                 {"dart_neck_right", 2 * Qc + dn, neck_v(2 * Qc + dn), neck_apex}}},
                {{{"dart_left_2", 2 * Qc - d2, Vw, back_apex - 20}, {"dart_right_2", 2 * Qc + d2, Vw, back_apex - 20}}}};
     specs.push_back(b);
     // Shoulder pieces between the yoke seams, over the shoulder line.
@@ -1030,6 +1060,7 @@ class GarmentBuilder {
   Levels L_{};
   Surface S_;
   double armhole_half_columns_ = 4;
+  mutable double w_ = 0;  // half width of a shoulder piece at the neck, set by left_curves
 };
 
 void validate(const GarmentOptions& o) {

@@ -76,6 +76,9 @@ int main(int argc, char** argv) {
   fmt::print("sewn seams |length a - length b| in 2D: median {:.3f} mm, p95 {:.3f} mm, max {:.3f} mm ({} seams)\n",
              quantile(seam_err, 0.5), quantile(seam_err, 0.95),
              seam_err.empty() ? NAN : *std::max_element(seam_err.begin(), seam_err.end()), seam_err.size());
+  fmt::print("sewn seams within 1 mm: {} of {}; girths within 2 mm: {} of {}\n",
+             std::count_if(seam_err.begin(), seam_err.end(), [](double e) { return e <= 1.0; }), seam_err.size(),
+             std::count_if(girth_err.begin(), girth_err.end(), [](double e) { return e <= 2.0; }), girth_err.size());
   fmt::print("strain RMS per piece: median {:.2f}%, max {:.2f}%\n", 100 * quantile(rms, 0.5),
              rms.empty() ? NAN : 100 * *std::max_element(rms.begin(), rms.end()));
   fmt::print("strain max per piece: median {:.2f}%, max {:.2f}%\n", 100 * quantile(maxs, 0.5),
