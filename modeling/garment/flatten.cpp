@@ -1,6 +1,5 @@
 #include "modeling/garment/flatten.h"
 
-#include <Eigen/SVD>
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 #include <cmath>
@@ -105,13 +104,10 @@ FlattenResult flatten_piece(const TriMesh& mesh, const Points2& initial, const F
         const Vec2 u = (out.uv.row(a) - out.uv.row(b)).transpose();
         S += w[f][e] * u * x.transpose();
       }
-      Eigen::JacobiSVD<Eigen::Matrix2d> svd(S, Eigen::ComputeFullU | Eigen::ComputeFullV);
-      Eigen::Matrix2d R = svd.matrixU() * svd.matrixV().transpose();
-      if (R.determinant() < 0) {
-        Eigen::Matrix2d U = svd.matrixU();
-        U.col(1) *= -1;
-        R = U * svd.matrixV().transpose();
-      }
+      // The rotation closest to S (2 x 2 polar decomposition in closed form).
+      const double theta = std::atan2(S(1, 0) - S(0, 1), S(0, 0) + S(1, 1));
+      Eigen::Matrix2d R;
+      R << std::cos(theta), -std::sin(theta), std::sin(theta), std::cos(theta);
       rot[f] = R;
       for (int e = 0; e < 3; ++e) {
         const int a = mesh.faces(f, e), b = mesh.faces(f, (e + 1) % 3);

@@ -11,7 +11,7 @@ namespace sartor::modeling {
 struct FlattenOptions {
   int iterations = 60;            ///< local-global iterations
   double boundary_weight = 100;    ///< weight of boundary edges against interior ones (keeps seam lengths)
-  double tolerance = 1e-9;        ///< stop when the energy changes by less than this fraction
+  double tolerance = 1e-6;        ///< stop when the energy changes by less than this fraction
 };
 
 /// How well a pattern keeps the lengths and area of its 3D piece.
