@@ -728,7 +728,9 @@ class GarmentBuilder {
               {"side_right", shifted(reversed(side_right), P)},
               {"waist", row_points(Vw, 3 * Qc, Qc)},
               {"side_left", reversed(side_left)}};
-    b.darts = {{{{"dart_left", 2 * Qc - col(0.4), Vw, apex}, {"dart_right", 2 * Qc + col(0.4), Vw, apex}}},
+    // The back's darts reach further down, towards the buttocks' fullness.
+    const double back_apex = Vw - std::max(0.85 * (Vw - Vh), 3 * opts_.grid_spacing_mm);
+    b.darts = {{{{"dart_left", 2 * Qc - col(0.4), Vw, back_apex}, {"dart_right", 2 * Qc + col(0.4), Vw, back_apex}}},
                {{{"dart_left_2", 2 * Qc - col(0.72), Vw, Vw - 0.8 * depth}, {"dart_right_2", 2 * Qc + col(0.72), Vw, Vw - 0.8 * depth}}}};
     specs.push_back(b);
   }

@@ -8,6 +8,7 @@
 ///     Garment g = make_garment(model, {.type = GarmentType::dress});
 ///     write_garment(g, "out/");   // GLB, OBJ, SVG per piece and preview, DXF
 
+#include <array>
 #include <map>
 #include <string>
 #include <vector>
@@ -53,7 +54,7 @@ struct GarmentOptions {
 /// A dart: a slit from a piece's edge to an apex, opened by the flattening.
 struct Dart {
   std::string name;     ///< e.g. "front_dart_left"
-  double column_mm = 0; ///< where it runs in the parameter plane (U, mm)
+  double column_mm = 0; ///< U (mm) of its column in the parameter plane; for a dart along a row, U of its edge
   double intake_mm = 0; ///< width of the opening at the edge in 2D
   double length_mm = 0; ///< edge to apex in 3D
 };
