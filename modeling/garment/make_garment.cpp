@@ -864,6 +864,17 @@ class GarmentBuilder {
       return upward ? P.param(a, run) < P.param(b, run) : P.param(a, run) > P.param(b, run);
     });
     if (col.size() < 3 || std::abs(P.param(col[0], run) - d.v_edge) > tol) return {};
+    // The slit must run along mesh edges up to its apex.
+    std::set<std::pair<int, int>> edges;
+    for (int f = 0; f < P.mesh.faces.rows(); ++f)
+      for (int e = 0; e < 3; ++e) {
+        const int a = P.mesh.faces(f, e), b = P.mesh.faces(f, (e + 1) % 3);
+        edges.insert({std::min(a, b), std::max(a, b)});
+      }
+    for (std::size_t i = 0; i + 1 < col.size(); ++i) {
+      if (!edges.count({std::min(col[i], col[i + 1]), std::max(col[i], col[i + 1])})) return {};
+      if (upward ? P.param(col[i + 1], run) >= d.v_apex : P.param(col[i + 1], run) <= d.v_apex) break;
+    }
     return col;
   }
 
