@@ -26,9 +26,9 @@ namespace fs = std::filesystem;
 using namespace sartor::modeling;
 
 struct GarmentArgs {
-  std::string model;      // *.model.json
+  std::string model;  // *.model.json
   std::string type = "bodice";
-  std::string ease;       // "bust=80,waist=60,hip=60" (any subset)
+  std::string ease;  // "bust=80,waist=60,hip=60" (any subset)
   double seam_allowance = 10;
   std::string output;
   bool json = false;
@@ -43,7 +43,8 @@ struct GarmentBody {
 };
 
 GarmentBody load_garment_body(const GarmentArgs& args) {
-  if (args.model.empty()) throw InvalidInputError("garment: give the body with --model BODY.model.json");
+  if (args.model.empty())
+    throw InvalidInputError("garment: give the body with --model BODY.model.json");
   GarmentBody b;
   b.model = read_model(args.model);
   std::string stem = fs::path(args.model).filename().string();
@@ -65,9 +66,14 @@ Ease parse_ease(const std::string& text) {
   while (std::getline(ss, item, ',')) {
     const auto eq = item.find('=');
     const std::string key = item.substr(0, eq);
-    double* slot = key == "bust" ? &e.bust : key == "waist" ? &e.waist : key == "hip" ? &e.hip : nullptr;
+    double* slot = key == "bust"    ? &e.bust
+                   : key == "waist" ? &e.waist
+                   : key == "hip"   ? &e.hip
+                                    : nullptr;
     if (eq == std::string::npos || !slot)
-      throw InvalidInputError("--ease '" + text + "': expected zone=mm items for bust, waist, hip, e.g. bust=80,waist=60");
+      throw InvalidInputError(
+          "--ease '" + text +
+          "': expected zone=mm items for bust, waist, hip, e.g. bust=80,waist=60");
     try {
       std::size_t used = 0;
       *slot = std::stod(item.substr(eq + 1), &used);
@@ -108,29 +114,31 @@ void run_garment(const GarmentArgs& args) {
     print_json(doc);
     return;
   }
-  std::cout << fmt::format("{:<16} {:>6} {:>5} {:>8} {:>8} {:>8} {:>9}\n", "piece", "verts", "darts", "rms_%",
-                           "max_%", "area_%", "sew_mm");
+  std::cout << fmt::format("{:<16} {:>6} {:>5} {:>8} {:>8} {:>8} {:>9}\n", "piece", "verts",
+                           "darts", "rms_%", "max_%", "area_%", "sew_mm");
   for (const auto& p : g.pieces)
     std::cout << fmt::format("{:<16} {:>6} {:>5} {:>8.2f} {:>8.2f} {:>8.2f} {:>9.1f}\n", p.name,
-                             p.mesh.vertices.rows(), p.darts.size(), 100 * p.strain.rms, 100 * p.strain.max,
-                             100 * p.strain.area_change, sew_line_length(p));
+                             p.mesh.vertices.rows(), p.darts.size(), 100 * p.strain.rms,
+                             100 * p.strain.max, 100 * p.strain.area_change, sew_line_length(p));
   for (const auto& c : g.girths)
-    std::cout << fmt::format("{} girth: body {:.1f} + ease {:.1f} -> garment {:.1f} mm\n", c.level, c.body, c.ease,
-                             c.garment);
+    std::cout << fmt::format("{} girth: body {:.1f} + ease {:.1f} -> garment {:.1f} mm\n", c.level,
+                             c.body, c.ease, c.garment);
 }
 
 }  // namespace
 
 void register_garment(CLI::App& app) {
   auto args = std::make_shared<GarmentArgs>();
-  auto* cmd = app.add_subcommand(
-      "garment",
-      "A garment prototype for a body: 3D garment (glb, obj), pattern pieces (svg, AAMA/ASTM D6673 dxf) and "
-      "a preview");
+  auto* cmd = app.add_subcommand("garment",
+                                 "A garment prototype for a body: 3D garment (glb, obj), pattern "
+                                 "pieces (svg, AAMA/ASTM D6673 dxf) and "
+                                 "a preview");
   cmd->add_option("--model", args->model, "Body feature model (*.model.json)")->required();
-  cmd->add_option("--type", args->type, "Garment")->check(CLI::IsMember({"bodice", "dress", "skirt"}))
+  cmd->add_option("--type", args->type, "Garment")
+      ->check(CLI::IsMember({"bodice", "dress", "skirt"}))
       ->capture_default_str();
-  cmd->add_option("--ease", args->ease, "Girth ease per zone in mm, e.g. bust=80,waist=60,hip=60 (the default)");
+  cmd->add_option("--ease", args->ease,
+                  "Girth ease per zone in mm, e.g. bust=80,waist=60,hip=60 (the default)");
   cmd->add_option("--seam-allowance", args->seam_allowance, "Seam allowance, mm")
       ->check(CLI::Range(0.0, 50.0))
       ->capture_default_str();

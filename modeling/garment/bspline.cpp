@@ -1,10 +1,10 @@
 #include "modeling/garment/bspline.h"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
-#include <algorithm>
 
 #include "modeling/core/errors.h"
 

@@ -45,7 +45,8 @@ FlattenStrain flatten_strain(const TriMesh& mesh, const Points2& uv) {
   return s;
 }
 
-FlattenResult flatten_piece(const TriMesh& mesh, const Points2& initial, const FlattenOptions& opts) {
+FlattenResult flatten_piece(const TriMesh& mesh, const Points2& initial,
+                            const FlattenOptions& opts) {
   const int nv = int(mesh.vertices.rows()), nf = int(mesh.faces.rows());
   SARTOR_ASSERT(initial.rows() == nv);
   // Each triangle laid flat isometrically in its own frame.
@@ -87,7 +88,8 @@ FlattenResult flatten_piece(const TriMesh& mesh, const Points2& initial, const F
   Eigen::SparseMatrix<double> L(nv, nv);
   L.setFromTriplets(trips.begin(), trips.end());
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(L);
-  if (solver.info() != Eigen::Success) throw SolverError("flattening: the ARAP system could not be factored");
+  if (solver.info() != Eigen::Success)
+    throw SolverError("flattening: the ARAP system could not be factored");
 
   FlattenResult out;
   out.uv = initial;

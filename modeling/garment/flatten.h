@@ -9,9 +9,10 @@ namespace sartor::modeling {
 
 /// Options for flatten_piece.
 struct FlattenOptions {
-  int iterations = 60;            ///< local-global iterations
-  double boundary_weight = 100;    ///< weight of boundary edges against interior ones (keeps seam lengths)
-  double tolerance = 1e-6;        ///< stop when the energy changes by less than this fraction
+  int iterations = 60;  ///< local-global iterations
+  double boundary_weight =
+      100;                  ///< weight of boundary edges against interior ones (keeps seam lengths)
+  double tolerance = 1e-6;  ///< stop when the energy changes by less than this fraction
 };
 
 /// How well a pattern keeps the lengths and area of its 3D piece.
@@ -25,16 +26,17 @@ struct FlattenStrain {
 
 /// The flat pattern of a piece.
 struct FlattenResult {
-  Points2 uv;              ///< #V by 2, millimetres
+  Points2 uv;  ///< #V by 2, millimetres
   FlattenStrain strain;
-  int iterations = 0;      ///< local-global iterations made
+  int iterations = 0;  ///< local-global iterations made
 };
 
 /// \brief Flatten a piece (a disk) to the plane, starting from `initial` (#V by 2,
 /// e.g. its parameter-plane coordinates in mm, same orientation as the faces).
 /// \param mesh #V by 3 vertices (mm), #F by 3 faces
 /// \throw SolverError when the linear system cannot be factored
-FlattenResult flatten_piece(const TriMesh& mesh, const Points2& initial, const FlattenOptions& opts = {});
+FlattenResult flatten_piece(const TriMesh& mesh, const Points2& initial,
+                            const FlattenOptions& opts = {});
 
 /// Strain of a 2D pattern `uv` (#V by 2) against its 3D piece.
 FlattenStrain flatten_strain(const TriMesh& mesh, const Points2& uv);

@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdlib>
 #include <cmath>
+#include <cstdlib>
 #include <functional>
 #include <map>
 #include <numbers>
@@ -29,9 +29,12 @@ GarmentType parse_garment_type(const std::string& name) {
 
 std::string to_string(GarmentType type) {
   switch (type) {
-    case GarmentType::bodice: return "bodice";
-    case GarmentType::skirt: return "skirt";
-    case GarmentType::dress: return "dress";
+    case GarmentType::bodice:
+      return "bodice";
+    case GarmentType::skirt:
+      return "skirt";
+    case GarmentType::dress:
+      return "dress";
   }
   return "?";
 }
@@ -153,15 +156,15 @@ Points2 garment_ring(const Points2& body, double R, int Q, double* gap) {
 }
 
 struct Row {
-  double t = 0;     // torso ring coordinate (ring + fraction); < 0 below the crotch
-  double z = 0;     // height of a horizontal row, mm
+  double t = 0;  // torso ring coordinate (ring + fraction); < 0 below the crotch
+  double z = 0;  // height of a horizontal row, mm
   bool horizontal = true;
   bool locked = false;  // a measurement level: its points are fixed
 };
 
 struct Surface {
   int Q = 0, N = 0;
-  double cs = 0;                        // U per column, mm
+  double cs = 0;  // U per column, mm
   std::vector<Row> rows;
   std::vector<std::vector<Vec3>> grid;  // [row][column]
   std::vector<double> V;                // parameter height of each row, mm
@@ -224,7 +227,8 @@ Surface build_surface(const BodyRings& R, const BodyTemplate& T, const Levels& L
   Surface S;
   // Columns: about h apart on the largest torso ring of the garment.
   double max_girth = 0;
-  for (int r = 0; r <= top; ++r) max_girth = std::max(max_girth, hull_perimeter(Points2(torso[r].leftCols(2))));
+  for (int r = 0; r <= top; ++r)
+    max_girth = std::max(max_girth, hull_perimeter(Points2(torso[r].leftCols(2))));
   S.Q = std::max(6, int(std::lround((max_girth + opts.ease.bust) / (4 * h))));
   S.N = 4 * S.Q;
 
@@ -234,7 +238,8 @@ Surface build_surface(const BodyRings& R, const BodyTemplate& T, const Levels& L
   std::vector<int> splits(top, 1);
   for (int r = 0; r < top; ++r) {
     double d = 0;
-    for (int j = 0; j < torso[r].rows(); ++j) d = std::max(d, (torso[r + 1].row(j) - torso[r].row(j)).norm());
+    for (int j = 0; j < torso[r].rows(); ++j)
+      d = std::max(d, (torso[r + 1].row(j) - torso[r].row(j)).norm());
     splits[r] = std::max(1, int(std::ceil(d / h)));
     for (int i = 0; i < splits[r]; ++i) rows.push_back({r + double(i) / splits[r]});
   }
@@ -317,7 +322,9 @@ Surface build_surface(const BodyRings& R, const BodyTemplate& T, const Levels& L
   // mean of the rows above and below, never in.
   for (int it = 0; it < 30; ++it)
     for (std::size_t k = 1; k + 1 < rows.size(); ++k) {
-      if (rows[k].locked || !rows[k].horizontal || !rows[k - 1].horizontal || !rows[k + 1].horizontal) continue;
+      if (rows[k].locked || !rows[k].horizontal || !rows[k - 1].horizontal ||
+          !rows[k + 1].horizontal)
+        continue;
       Vec2 c = Vec2::Zero();
       for (const auto& p : S.grid[k]) c += p.head<2>();
       c /= S.N;
@@ -386,20 +393,22 @@ using Tags = std::vector<std::string>;
 
 struct PieceSpec {
   std::string name;
-  std::vector<Curve> loop;   // counter-clockwise, each curve's last point is the next's first
-  double centre_u = 0;       // grain column
+  std::vector<Curve> loop;  // counter-clockwise, each curve's last point is the next's first
+  double centre_u = 0;      // grain column
   double u_lo = 0, u_hi = 0, v_lo = 0, v_hi = 0;
   struct DartSpec {
     std::string name;
-    double u;        // column (or, along a row, the row's V)
-    double v_edge;   // where it opens (along a row: U)
+    double u;       // column (or, along a row, the row's V)
+    double v_edge;  // where it opens (along a row: U)
     double v_apex;
     bool along_row = false;
   };
   std::vector<std::array<DartSpec, 2>> darts;  // candidate pairs, in order of use
 };
 
-bool has_tag(const Tags& t, const std::string& s) { return std::find(t.begin(), t.end(), s) != t.end(); }
+bool has_tag(const Tags& t, const std::string& s) {
+  return std::find(t.begin(), t.end(), s) != t.end();
+}
 
 struct BuiltPiece {
   GarmentPiece piece;
@@ -444,7 +453,8 @@ void rebuild_segments(BuiltPiece& bp, const std::vector<std::string>& names) {
         if (seg.vertices.empty() || seg.vertices.back() != a) seg.vertices.push_back(a);
         seg.vertices.push_back(b);
         seg.length_3d += (P.mesh.vertices.row(a) - P.mesh.vertices.row(b)).norm();
-        if (P.flat.rows() == P.mesh.vertices.rows()) seg.length_2d += (P.flat.row(a) - P.flat.row(b)).norm();
+        if (P.flat.rows() == P.mesh.vertices.rows())
+          seg.length_2d += (P.flat.row(a) - P.flat.row(b)).norm();
       }
     }
     P.segments.push_back(seg);
@@ -461,13 +471,18 @@ class GarmentBuilder {
     const auto& topo = T.topology();
     L_.bust = lv.at("bust_level"), L_.waist = lv.at("waist_level"), L_.hip = lv.at("hip_level");
     L_.crotch = mean_z(rings_.points[0][0]);
-    const double knee = 0.5 * (meas_.landmarks.at("knee_left").z() + meas_.landmarks.at("knee_right").z());
+    const double knee =
+        0.5 * (meas_.landmarks.at("knee_left").z() + meas_.landmarks.at("knee_right").z());
     L_.hem = opts.skirt_length_mm > 0 ? L_.waist - opts.skirt_length_mm : 0.5 * (L_.crotch + knee);
     if (!(L_.hem < L_.hip - 2 * opts.grid_spacing_mm))
-      throw InvalidInputError(fmt::format("garment: skirt length {:.0f} mm ends above the hip (waist to hip is {:.0f} mm)",
-                                          L_.waist - L_.hem, L_.waist - L_.hip));
-    if (L_.hem < 50) throw InvalidInputError(fmt::format("garment: skirt length {:.0f} mm reaches the floor", L_.waist - L_.hem));
-    L_.t_bust = t_of_z(rings_, L_.bust), L_.t_waist = t_of_z(rings_, L_.waist), L_.t_hip = t_of_z(rings_, L_.hip);
+      throw InvalidInputError(fmt::format(
+          "garment: skirt length {:.0f} mm ends above the hip (waist to hip is {:.0f} mm)",
+          L_.waist - L_.hem, L_.waist - L_.hip));
+    if (L_.hem < 50)
+      throw InvalidInputError(
+          fmt::format("garment: skirt length {:.0f} mm reaches the floor", L_.waist - L_.hem));
+    L_.t_bust = t_of_z(rings_, L_.bust), L_.t_waist = t_of_z(rings_, L_.waist),
+    L_.t_hip = t_of_z(rings_, L_.hip);
     L_.t_armpit = T.torso_ring(topo.section("armpit"));
     L_.t_across = T.torso_ring(topo.section("across"));
     L_.t_acromion = T.torso_ring(topo.section("acromion"));
@@ -485,7 +500,8 @@ class GarmentBuilder {
     if (skirt) skirt_specs(specs);
     for (const PieceSpec& spec : specs) g.pieces.push_back(build_piece(spec));
     // Seams.
-    auto seam = [&](const std::string& pa, const std::string& sa, const std::string& pb, const std::string& sb) {
+    auto seam = [&](const std::string& pa, const std::string& sa, const std::string& pb,
+                    const std::string& sb) {
       g.seams.push_back({pa, sa, pb, sb, seg_len(g, pa, sa), seg_len(g, pb, sb)});
     };
     if (bodice) {
@@ -508,7 +524,8 @@ class GarmentBuilder {
     stitch(g);
     auto check = [&](const std::string& name, double z) {
       const double body = meas_.values[name + "_girth"];
-      g.girths.push_back({name, z, body, ease_at(opts_.ease, L_, z), mesh_slice_girth(g.stitched, z)});
+      g.girths.push_back(
+          {name, z, body, ease_at(opts_.ease, L_, z), mesh_slice_girth(g.stitched, z)});
     };
     if (bodice) check("bust", L_.bust);
     check("waist", L_.waist);
@@ -533,7 +550,7 @@ class GarmentBuilder {
     const int j0 = int(std::lround(u0 / S_.cs)), j1 = int(std::lround(u1 / S_.cs));
     const int step = j1 >= j0 ? 1 : -1;
     Points2 p(std::abs(j1 - j0) + 1, 2);
-    for (int j = j0, i = 0; ; j += step, ++i) {
+    for (int j = j0, i = 0;; j += step, ++i) {
       p.row(i) << j * S_.cs, v;
       if (j == j1) break;
     }
@@ -545,8 +562,10 @@ class GarmentBuilder {
     const double gap = 0.3 * opts_.grid_spacing_mm;
     for (double v : S_.V)
       if (v > lo + gap && v < hi - gap) vs.push_back(v);
-    if (v1 < v0) std::sort(vs.begin() + 1, vs.end(), std::greater<>());
-    else std::sort(vs.begin() + 1, vs.end());
+    if (v1 < v0)
+      std::sort(vs.begin() + 1, vs.end(), std::greater<>());
+    else
+      std::sort(vs.begin() + 1, vs.end());
     vs.push_back(v1);
     Points2 p(vs.size(), 2);
     for (std::size_t i = 0; i < vs.size(); ++i) p.row(i) << u, vs[i];
@@ -599,17 +618,26 @@ class GarmentBuilder {
     c.armhole_top = arm.sample(uf, ub, h);
     c.armhole_back = arm.sample(ub, 8, h);
     const Vec2 Mf = arm.at(uf), Mb = arm.at(ub), Nf(Qc - w, Vtop), Nb(Qc + w, Vtop);
-    c.yoke_front = CubicBSpline(pts2({Mf, 0.5 * (Mf + Nf) - Vec2(0.15 * w, 0), Nf}), false).sample(0, 2, h);
-    c.yoke_back = CubicBSpline(pts2({Mb, 0.5 * (Mb + Nb) + Vec2(0.15 * w, 0), Nb}), false).sample(0, 2, h);
+    c.yoke_front =
+        CubicBSpline(pts2({Mf, 0.5 * (Mf + Nf) - Vec2(0.15 * w, 0), Nf}), false).sample(0, 2, h);
+    c.yoke_back =
+        CubicBSpline(pts2({Mb, 0.5 * (Mb + Nb) + Vec2(0.15 * w, 0), Nb}), false).sample(0, 2, h);
     c.neck_shoulder = CubicBSpline(pts2({Nb, Nf}), false).sample(0, 1, h);
     const double df = opts_.front_neck_drop_mm, db = opts_.back_neck_drop_mm;
-    c.neck_front = CubicBSpline(pts2({Nf, {0.5 * (Qc - w), Vtop - 0.75 * df}, {0, Vtop - df},
-                                      {-0.5 * (Qc - w), Vtop - 0.75 * df}, {-(Qc - w), Vtop}}),
-                                false).sample(0, 4, h);
+    c.neck_front = CubicBSpline(pts2({Nf,
+                                      {0.5 * (Qc - w), Vtop - 0.75 * df},
+                                      {0, Vtop - df},
+                                      {-0.5 * (Qc - w), Vtop - 0.75 * df},
+                                      {-(Qc - w), Vtop}}),
+                                false)
+                       .sample(0, 4, h);
     // The back neckline through every half column exactly, so a neck dart can
     // start on it.
-    const CubicBSpline neck_back(pts2({{3 * Qc - w, Vtop}, {2 * Qc + 0.5 * (Qc - w), Vtop - 0.75 * db},
-                                       {2 * Qc, Vtop - db}, {2 * Qc - 0.5 * (Qc - w), Vtop - 0.75 * db}, Nb}),
+    const CubicBSpline neck_back(pts2({{3 * Qc - w, Vtop},
+                                       {2 * Qc + 0.5 * (Qc - w), Vtop - 0.75 * db},
+                                       {2 * Qc, Vtop - db},
+                                       {2 * Qc - 0.5 * (Qc - w), Vtop - 0.75 * db},
+                                       Nb}),
                                  false);
     {
       std::vector<Vec2> pts{neck_back.at(0)};
@@ -645,7 +673,8 @@ class GarmentBuilder {
 
   void bodice_specs(std::vector<PieceSpec>& specs) const {
     const LeftCurves c = left_curves();
-    const double Qc = S_.Q * S_.cs, Vw = V_of_t(L_.t_waist), Vb = V_of_t(L_.t_bust), Vtop = S_.V.back();
+    const double Qc = S_.Q * S_.cs, Vw = V_of_t(L_.t_waist), Vb = V_of_t(L_.t_bust),
+                 Vtop = S_.V.back();
     const double P = 4 * Qc;  // period of U
     const Points2 side_left = column_points(Qc, Vw, c.v_armpit);
     const Points2 side_right = column_points(-Qc, c.v_armpit, Vw);
@@ -664,7 +693,8 @@ class GarmentBuilder {
     const double ub2 = std::round(0.5 * ub / S_.cs) * S_.cs;
     const double side_apex = ub + 1.5 * S_.cs;
     f.darts = {{{{"dart_left", ub, Vw, apex}, {"dart_right", -ub, Vw, apex}}},
-               {{{"dart_side_left", Vb, Qc, side_apex, true}, {"dart_side_right", Vb, -Qc, -side_apex, true}}},
+               {{{"dart_side_left", Vb, Qc, side_apex, true},
+                 {"dart_side_right", Vb, -Qc, -side_apex, true}}},
                {{{"dart_left_2", ub2, Vw, apex - 15}, {"dart_right_2", -ub2, Vw, apex - 15}}}};
     specs.push_back(f);
     // Back: U from the left side (Q) over the centre back (2Q) to the right side (3Q).
@@ -687,10 +717,12 @@ class GarmentBuilder {
     };
     const double dn = std::round(0.55 * (S_.Q - (w_ / S_.cs))) * S_.cs;
     const double neck_apex = Vtop - 0.45 * (Vtop - V_of_t(L_.t_across));
-    b.darts = {{{{"dart_left", 2 * Qc - d1, Vw, back_apex}, {"dart_right", 2 * Qc + d1, Vw, back_apex}}},
-               {{{"dart_neck_left", 2 * Qc - dn, neck_v(2 * Qc - dn), neck_apex},
-                 {"dart_neck_right", 2 * Qc + dn, neck_v(2 * Qc + dn), neck_apex}}},
-               {{{"dart_left_2", 2 * Qc - d2, Vw, back_apex - 20}, {"dart_right_2", 2 * Qc + d2, Vw, back_apex - 20}}}};
+    b.darts = {
+        {{{"dart_left", 2 * Qc - d1, Vw, back_apex}, {"dart_right", 2 * Qc + d1, Vw, back_apex}}},
+        {{{"dart_neck_left", 2 * Qc - dn, neck_v(2 * Qc - dn), neck_apex},
+          {"dart_neck_right", 2 * Qc + dn, neck_v(2 * Qc + dn), neck_apex}}},
+        {{{"dart_left_2", 2 * Qc - d2, Vw, back_apex - 20},
+          {"dart_right_2", 2 * Qc + d2, Vw, back_apex - 20}}}};
     specs.push_back(b);
     // Shoulder pieces between the yoke seams, over the shoulder line.
     PieceSpec sl{"shoulder_left", {}, Qc, 0, 2 * Qc, V_of_t(L_.t_across) - 10, Vtop, {}};
@@ -708,7 +740,8 @@ class GarmentBuilder {
   }
 
   void skirt_specs(std::vector<PieceSpec>& specs) const {
-    const double Qc = S_.Q * S_.cs, Vw = V_of_t(L_.t_waist), Vh = V_of_t(L_.t_hip), Vhem = S_.V.front();
+    const double Qc = S_.Q * S_.cs, Vw = V_of_t(L_.t_waist), Vh = V_of_t(L_.t_hip),
+                 Vhem = S_.V.front();
     const double P = 4 * Qc;
     const Points2 side_left = column_points(Qc, Vhem, Vw);
     const Points2 side_right = column_points(-Qc, Vw, Vhem);
@@ -721,7 +754,8 @@ class GarmentBuilder {
               {"waist", row_points(Vw, Qc, -Qc)},
               {"side_right", side_right}};
     f.darts = {{{{"dart_left", col(0.5), Vw, apex}, {"dart_right", -col(0.5), Vw, apex}}},
-               {{{"dart_left_2", col(0.78), Vw, Vw - 0.75 * depth}, {"dart_right_2", -col(0.78), Vw, Vw - 0.75 * depth}}}};
+               {{{"dart_left_2", col(0.78), Vw, Vw - 0.75 * depth},
+                 {"dart_right_2", -col(0.78), Vw, Vw - 0.75 * depth}}}};
     specs.push_back(f);
     PieceSpec b{"skirt_back", {}, 2 * Qc, Qc, 3 * Qc, Vhem, Vw, {}};
     b.loop = {{"hem", row_points(Vhem, Qc, 3 * Qc)},
@@ -730,8 +764,10 @@ class GarmentBuilder {
               {"side_left", reversed(side_left)}};
     // The back's darts reach further down, towards the buttocks' fullness.
     const double back_apex = Vw - std::max(0.85 * (Vw - Vh), 3 * opts_.grid_spacing_mm);
-    b.darts = {{{{"dart_left", 2 * Qc - col(0.4), Vw, back_apex}, {"dart_right", 2 * Qc + col(0.4), Vw, back_apex}}},
-               {{{"dart_left_2", 2 * Qc - col(0.72), Vw, Vw - 0.8 * depth}, {"dart_right_2", 2 * Qc + col(0.72), Vw, Vw - 0.8 * depth}}}};
+    b.darts = {{{{"dart_left", 2 * Qc - col(0.4), Vw, back_apex},
+                 {"dart_right", 2 * Qc + col(0.4), Vw, back_apex}}},
+               {{{"dart_left_2", 2 * Qc - col(0.72), Vw, Vw - 0.8 * depth},
+                 {"dart_right_2", 2 * Qc + col(0.72), Vw, Vw - 0.8 * depth}}}};
     specs.push_back(b);
   }
 
@@ -792,18 +828,20 @@ class GarmentBuilder {
           }
         if (near) continue;
         ipts.push_back(p);
-        locks.push_back(S_.rows[k].locked ? VertexLock::fixed
+        locks.push_back(S_.rows[k].locked    ? VertexLock::fixed
                         : dart_cols.count(j) ? VertexLock::vertical_only
                                              : VertexLock::free);
       }
     }
     Points2 interior(ipts.size(), 2);
     for (std::size_t i = 0; i < ipts.size(); ++i) interior.row(i) = ipts[i].transpose();
-    const PieceTriangulation tri = triangulate_piece(spec.name, boundary, interior, locks, opts_.triangulate);
+    const PieceTriangulation tri =
+        triangulate_piece(spec.name, boundary, interior, locks, opts_.triangulate);
     P.param = tri.points;
     P.mesh.faces = tri.faces;
     P.mesh.vertices.resize(P.param.rows(), 3);
-    for (int v = 0; v < P.param.rows(); ++v) P.mesh.vertices.row(v) = S_.at(P.param(v, 0), P.param(v, 1)).transpose();
+    for (int v = 0; v < P.param.rows(); ++v)
+      P.mesh.vertices.row(v) = S_.at(P.param(v, 0), P.param(v, 1)).transpose();
     bp.tags = btags;
     bp.tags.resize(P.param.rows());
 
@@ -873,7 +911,8 @@ class GarmentBuilder {
       }
     for (std::size_t i = 0; i + 1 < col.size(); ++i) {
       if (!edges.count({std::min(col[i], col[i + 1]), std::max(col[i], col[i + 1])})) return {};
-      if (upward ? P.param(col[i + 1], run) >= d.v_apex : P.param(col[i + 1], run) <= d.v_apex) break;
+      if (upward ? P.param(col[i + 1], run) >= d.v_apex : P.param(col[i + 1], run) <= d.v_apex)
+        break;
     }
     return col;
   }
@@ -895,10 +934,14 @@ class GarmentBuilder {
       return upward ? P.param(a, run) < P.param(b, run) : P.param(a, run) > P.param(b, run);
     });
     if (col.size() < 3 || std::abs(P.param(col[0], run) - d.v_edge) > tol)
-      throw SolverError(fmt::format("garment piece {}: dart {} finds no line of vertices ({} on the line, first at {:.2f}, edge at {:.2f})",
-                                    P.name, d.name, col.size(), col.empty() ? 0.0 : P.param(col[0], run), d.v_edge));
+      throw SolverError(fmt::format(
+          "garment piece {}: dart {} finds no line of vertices ({} on the line, first at {:.2f}, "
+          "edge at {:.2f})",
+          P.name, d.name, col.size(), col.empty() ? 0.0 : P.param(col[0], run), d.v_edge));
     std::size_t apex = 1;
-    while (apex + 1 < col.size() && (upward ? P.param(col[apex], run) < d.v_apex : P.param(col[apex], run) > d.v_apex)) ++apex;
+    while (apex + 1 < col.size() &&
+           (upward ? P.param(col[apex], run) < d.v_apex : P.param(col[apex], run) > d.v_apex))
+      ++apex;
     // The slit must run along mesh edges.
     std::set<std::pair<int, int>> edges;
     for (int f = 0; f < P.mesh.faces.rows(); ++f)
@@ -908,7 +951,8 @@ class GarmentBuilder {
       }
     for (std::size_t i = 0; i < apex; ++i)
       if (!edges.count({std::min(col[i], col[i + 1]), std::max(col[i], col[i + 1])}))
-        throw SolverError("garment piece " + P.name + ": dart " + d.name + " does not follow mesh edges");
+        throw SolverError("garment piece " + P.name + ": dart " + d.name +
+                          " does not follow mesh edges");
     const std::string ta = d.name + "_a", tb = d.name + "_b";
     std::map<int, int> dup;
     const int nv = int(P.param.rows());
@@ -938,7 +982,8 @@ class GarmentBuilder {
       }
       if (!touches || c[line] < d.u) continue;
       for (int e = 0; e < 3; ++e)
-        if (auto it = dup.find(P.mesh.faces(f, e)); it != dup.end()) P.mesh.faces(f, e) = it->second;
+        if (auto it = dup.find(P.mesh.faces(f, e)); it != dup.end())
+          P.mesh.faces(f, e) = it->second;
     }
     names.push_back(ta), names.push_back(tb);
     P.darts.push_back({d.name, d.along_row ? d.v_edge : d.u, 0, 0});
@@ -951,8 +996,10 @@ class GarmentBuilder {
     for (int f = 0; f < P.mesh.faces.rows(); ++f) {
       const int a = P.mesh.faces(f, 0), b = P.mesh.faces(f, 1), c = P.mesh.faces(f, 2);
       Eigen::Matrix2d Pm, Um;
-      Pm << (P.param.row(b) - P.param.row(a)).transpose(), (P.param.row(c) - P.param.row(a)).transpose();
-      Um << (P.flat.row(b) - P.flat.row(a)).transpose(), (P.flat.row(c) - P.flat.row(a)).transpose();
+      Pm << (P.param.row(b) - P.param.row(a)).transpose(),
+          (P.param.row(c) - P.param.row(a)).transpose();
+      Um << (P.flat.row(b) - P.flat.row(a)).transpose(),
+          (P.flat.row(c) - P.flat.row(a)).transpose();
       const double area = std::abs(Pm.determinant());
       if (area < 1e-12) continue;
       up += area * (Um * Pm.inverse()).col(1);
@@ -985,7 +1032,8 @@ class GarmentBuilder {
     };
     P.cut_line.resize(n, 2);
     for (int i = 0; i < n; ++i) {
-      const Vec2 n0 = edge_normal(sew[(i + n - 1) % n], sew[i]), n1 = edge_normal(sew[i], sew[(i + 1) % n]);
+      const Vec2 n0 = edge_normal(sew[(i + n - 1) % n], sew[i]),
+                 n1 = edge_normal(sew[i], sew[(i + 1) % n]);
       Vec2 m = n0 + n1;
       if (m.norm() < 1e-9) m = n1;
       m.normalize();
@@ -993,21 +1041,25 @@ class GarmentBuilder {
       P.cut_line.row(i) = (sew[i] + m * (sa / c)).transpose();
     }
     // Grain: through the middle of the piece, along +y, 60% of its height.
-    const Vec2 lo = P.flat.colwise().minCoeff().transpose(), hi = P.flat.colwise().maxCoeff().transpose();
+    const Vec2 lo = P.flat.colwise().minCoeff().transpose(),
+               hi = P.flat.colwise().maxCoeff().transpose();
     const double x = 0.5 * (lo.x() + hi.x());
-    P.grain = {Vec2(x, lo.y() + 0.2 * (hi.y() - lo.y())), Vec2(x, lo.y() + 0.8 * (hi.y() - lo.y()))};
+    P.grain = {Vec2(x, lo.y() + 0.2 * (hi.y() - lo.y())),
+               Vec2(x, lo.y() + 0.8 * (hi.y() - lo.y()))};
     // Notches: the middle of every seam segment, and the legs of each dart.
     const double depth = std::min(6.0, sa);
     auto notch_at = [&](const Vec2& p, const Vec2& nrm) {
       P.notches.push_back({p + nrm * sa, p + nrm * (sa - depth)});
     };
     for (const auto& s : P.segments) {
-      if (s.vertices.size() < 2 || s.name.rfind("dart_", 0) == 0 || s.name.rfind("neckline", 0) == 0 ||
-          s.name.rfind("armhole", 0) == 0 || (s.name == "hem" && P.name.rfind("skirt", 0) == 0))
+      if (s.vertices.size() < 2 || s.name.rfind("dart_", 0) == 0 ||
+          s.name.rfind("neckline", 0) == 0 || s.name.rfind("armhole", 0) == 0 ||
+          (s.name == "hem" && P.name.rfind("skirt", 0) == 0))
         continue;
       double half = 0.5 * s.length_2d, acc = 0;
       for (std::size_t i = 0; i + 1 < s.vertices.size(); ++i) {
-        const Vec2 a = P.flat.row(s.vertices[i]).transpose(), b = P.flat.row(s.vertices[i + 1]).transpose();
+        const Vec2 a = P.flat.row(s.vertices[i]).transpose(),
+                   b = P.flat.row(s.vertices[i + 1]).transpose();
         const double l = (b - a).norm();
         if (l < 1e-9) continue;
         if (acc + l >= half) {
@@ -1023,7 +1075,8 @@ class GarmentBuilder {
       const bool first_on_edge = !is_dart_only(s.vertices.front());
       const int v = first_on_edge ? s.vertices.front() : s.vertices.back();
       const int w = first_on_edge ? s.vertices[1] : s.vertices[s.vertices.size() - 2];
-      const Vec2 p = P.flat.row(v).transpose(), along = (p - P.flat.row(w).transpose()).normalized();
+      const Vec2 p = P.flat.row(v).transpose(),
+                 along = (p - P.flat.row(w).transpose()).normalized();
       notch_at(p, along);
     }
   }
@@ -1037,25 +1090,32 @@ class GarmentBuilder {
       std::vector<int> remap(p.mesh.vertices.rows());
       for (int v = 0; v < p.mesh.vertices.rows(); ++v) {
         const Vec3 x = p.mesh.vertices.row(v).transpose();
-        const std::array<long long, 3> key{std::llround(x.x() * 1e4), std::llround(x.y() * 1e4), std::llround(x.z() * 1e4)};
+        const std::array<long long, 3> key{std::llround(x.x() * 1e4), std::llround(x.y() * 1e4),
+                                           std::llround(x.z() * 1e4)};
         auto [it, fresh] = index.emplace(key, int(verts.size()));
         if (fresh) verts.push_back(x);
         remap[v] = it->second;
       }
       for (int f = 0; f < p.mesh.faces.rows(); ++f)
-        faces.push_back({remap[p.mesh.faces(f, 0)], remap[p.mesh.faces(f, 1)], remap[p.mesh.faces(f, 2)]});
+        faces.push_back(
+            {remap[p.mesh.faces(f, 0)], remap[p.mesh.faces(f, 1)], remap[p.mesh.faces(f, 2)]});
     }
     g.stitched.vertices.resize(verts.size(), 3);
-    for (std::size_t i = 0; i < verts.size(); ++i) g.stitched.vertices.row(i) = verts[i].transpose();
+    for (std::size_t i = 0; i < verts.size(); ++i)
+      g.stitched.vertices.row(i) = verts[i].transpose();
     g.stitched.faces.resize(faces.size(), 3);
-    for (std::size_t i = 0; i < faces.size(); ++i) g.stitched.faces.row(i) << faces[i][0], faces[i][1], faces[i][2];
+    for (std::size_t i = 0; i < faces.size(); ++i)
+      g.stitched.faces.row(i) << faces[i][0], faces[i][1], faces[i][2];
     // Open edges form the garment's openings; count their loops.
     std::map<std::pair<int, int>, int> count;
     for (const auto& f : faces)
-      for (int e = 0; e < 3; ++e) ++count[{std::min(f[e], f[(e + 1) % 3]), std::max(f[e], f[(e + 1) % 3])}];
+      for (int e = 0; e < 3; ++e)
+        ++count[{std::min(f[e], f[(e + 1) % 3]), std::max(f[e], f[(e + 1) % 3])}];
     std::vector<int> parent(verts.size());
     for (std::size_t i = 0; i < parent.size(); ++i) parent[i] = int(i);
-    std::function<int(int)> find = [&](int x) { return parent[x] == x ? x : parent[x] = find(parent[x]); };
+    std::function<int(int)> find = [&](int x) {
+      return parent[x] == x ? x : parent[x] = find(parent[x]);
+    };
     std::set<int> on_boundary;
     for (const auto& [e, c] : count)
       if (c == 1) {
@@ -1106,17 +1166,20 @@ Garment make_garment(const FeatureModel& model, const GarmentOptions& opts) {
 }
 
 std::string Garment::brief_report() const {
-  std::string s = fmt::format("{} garment: {} pieces, {:.2f} s\n", to_string(type), pieces.size(), seconds);
+  std::string s =
+      fmt::format("{} garment: {} pieces, {:.2f} s\n", to_string(type), pieces.size(), seconds);
   for (const auto& p : pieces)
-    s += fmt::format("  {:<16} {:5d} vertices {:5d} triangles, {} darts, strain rms {:.2f}% max {:.2f}%, area {:+.2f}%\n",
-                     p.name, int(p.mesh.vertices.rows()), int(p.mesh.faces.rows()), p.darts.size(),
-                     100 * p.strain.rms, 100 * p.strain.max, 100 * p.strain.area_change);
+    s += fmt::format(
+        "  {:<16} {:5d} vertices {:5d} triangles, {} darts, strain rms {:.2f}% max {:.2f}%, area "
+        "{:+.2f}%\n",
+        p.name, int(p.mesh.vertices.rows()), int(p.mesh.faces.rows()), p.darts.size(),
+        100 * p.strain.rms, 100 * p.strain.max, 100 * p.strain.area_change);
   for (const auto& m : seams)
-    s += fmt::format("  seam {}.{} / {}.{}: {:.2f} / {:.2f} mm\n", m.piece_a, m.segment_a, m.piece_b, m.segment_b,
-                     m.length_a, m.length_b);
+    s += fmt::format("  seam {}.{} / {}.{}: {:.2f} / {:.2f} mm\n", m.piece_a, m.segment_a,
+                     m.piece_b, m.segment_b, m.length_a, m.length_b);
   for (const auto& c : girths)
-    s += fmt::format("  {} girth: body {:.1f} + ease {:.1f} = {:.1f}, garment {:.1f} mm\n", c.level, c.body, c.ease,
-                     c.body + c.ease, c.garment);
+    s += fmt::format("  {} girth: body {:.1f} + ease {:.1f} = {:.1f}, garment {:.1f} mm\n", c.level,
+                     c.body, c.ease, c.body + c.ease, c.garment);
   return s;
 }
 

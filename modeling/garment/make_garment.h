@@ -53,32 +53,33 @@ struct GarmentOptions {
 
 /// A dart: a slit from a piece's edge to an apex, opened by the flattening.
 struct Dart {
-  std::string name;     ///< e.g. "front_dart_left"
-  double column_mm = 0; ///< U (mm) of its column in the parameter plane; for a dart along a row, U of its edge
-  double intake_mm = 0; ///< width of the opening at the edge in 2D
-  double length_mm = 0; ///< edge to apex in 3D
+  std::string name;  ///< e.g. "front_dart_left"
+  double column_mm =
+      0;  ///< U (mm) of its column in the parameter plane; for a dart along a row, U of its edge
+  double intake_mm = 0;  ///< width of the opening at the edge in 2D
+  double length_mm = 0;  ///< edge to apex in 3D
 };
 
 /// A named stretch of a piece's boundary: vertex indices in boundary order.
 struct BoundarySegment {
-  std::string name;            ///< "hem", "side_left", "armhole_front_left", "dart_1_a", ...
-  std::vector<int> vertices;   ///< indices into the piece's vertices, in loop order
-  double length_3d = 0;        ///< mm
-  double length_2d = 0;        ///< mm, on the pattern
+  std::string name;           ///< "hem", "side_left", "armhole_front_left", "dart_1_a", ...
+  std::vector<int> vertices;  ///< indices into the piece's vertices, in loop order
+  double length_3d = 0;       ///< mm
+  double length_2d = 0;       ///< mm, on the pattern
 };
 
 /// One pattern piece.
 struct GarmentPiece {
-  std::string name;              ///< "bodice_front", "bodice_back", "shoulder_left", "skirt_front", ...
-  TriMesh mesh;                  ///< #V by 3 on the garment surface (mm), #F by 3
-  Points2 param;                 ///< #V by 2 parameter-plane coordinates (mm)
-  Points2 flat;                  ///< #V by 2 the pattern (mm), grain along +y
-  std::vector<int> boundary;     ///< the sew line: vertex indices, counter-clockwise on the pattern
+  std::string name;  ///< "bodice_front", "bodice_back", "shoulder_left", "skirt_front", ...
+  TriMesh mesh;      ///< #V by 3 on the garment surface (mm), #F by 3
+  Points2 param;     ///< #V by 2 parameter-plane coordinates (mm)
+  Points2 flat;      ///< #V by 2 the pattern (mm), grain along +y
+  std::vector<int> boundary;  ///< the sew line: vertex indices, counter-clockwise on the pattern
   std::vector<BoundarySegment> segments;
   std::vector<Dart> darts;
   FlattenStrain strain;
-  Points2 cut_line;              ///< #C by 2, the sew line offset by the seam allowance (darts bridged)
-  std::array<Vec2, 2> grain{};   ///< grain line end points on the pattern
+  Points2 cut_line;  ///< #C by 2, the sew line offset by the seam allowance (darts bridged)
+  std::array<Vec2, 2> grain{};               ///< grain line end points on the pattern
   std::vector<std::array<Vec2, 2>> notches;  ///< short marks from the cut line inwards
 };
 
@@ -90,11 +91,11 @@ struct GarmentSeam {
 
 /// Garment girth against body girth plus ease at one level.
 struct GirthCheck {
-  std::string level;          ///< "bust", "waist", "hip"
-  double z = 0;               ///< mm
-  double body = 0;            ///< body girth (convex hull), mm
-  double ease = 0;            ///< mm
-  double garment = 0;         ///< girth of the stitched 3D garment's slice, mm
+  std::string level;   ///< "bust", "waist", "hip"
+  double z = 0;        ///< mm
+  double body = 0;     ///< body girth (convex hull), mm
+  double ease = 0;     ///< mm
+  double garment = 0;  ///< girth of the stitched 3D garment's slice, mm
 };
 
 /// The garment and its diagnostics.
@@ -103,9 +104,10 @@ struct Garment {
   std::vector<GarmentPiece> pieces;
   std::vector<GarmentSeam> seams;
   std::vector<GirthCheck> girths;
-  TriMesh stitched;                 ///< the pieces welded along their seams
-  int stitched_boundary_loops = 0;  ///< open edges of the stitched garment (neck, armholes, hem, waist)
-  double seconds = 0;               ///< wall time of make_garment
+  TriMesh stitched;  ///< the pieces welded along their seams
+  int stitched_boundary_loops =
+      0;               ///< open edges of the stitched garment (neck, armholes, hem, waist)
+  double seconds = 0;  ///< wall time of make_garment
   /// One line per piece, seam and girth.
   std::string brief_report() const;
 };

@@ -26,7 +26,8 @@ struct Tri {
 Tri make_tri(const std::vector<Vec2>& p, int a, int b, int c) {
   if (orient(p[a], p[b], p[c]) < 0) std::swap(b, c);
   const Vec2 A = p[a], B = p[b], C = p[c];
-  const double d = 2 * (A.x() * (B.y() - C.y()) + B.x() * (C.y() - A.y()) + C.x() * (A.y() - B.y()));
+  const double d =
+      2 * (A.x() * (B.y() - C.y()) + B.x() * (C.y() - A.y()) + C.x() * (A.y() - B.y()));
   Tri t{{a, b, c}, Vec2::Zero(), 0};
   if (std::abs(d) < 1e-300) {
     t.centre = (A + B + C) / 3;
@@ -64,7 +65,8 @@ Faces bowyer_watson(const Points2& points) {
       if (!tris[t].alive) continue;
       if ((p[i] - tris[t].centre).squaredNorm() < tris[t].r2 * (1 + 1e-12)) bad.push_back(t);
     }
-    if (bad.empty()) throw SolverError("Bowyer-Watson: point " + std::to_string(i) + " lies in no circumcircle");
+    if (bad.empty())
+      throw SolverError("Bowyer-Watson: point " + std::to_string(i) + " lies in no circumcircle");
     // The cavity's boundary: edges of bad triangles not shared by two of them.
     edge_count.clear();
     for (int t : bad) {
@@ -120,9 +122,14 @@ PieceTriangulation triangulate_piece(const std::string& piece, const Points2& bo
   const Faces all = bowyer_watson(out.points);
   std::vector<std::array<int, 3>> kept;
   for (int f = 0; f < all.rows(); ++f) {
-    const Vec2 c = (out.points.row(all(f, 0)) + out.points.row(all(f, 1)) + out.points.row(all(f, 2))).transpose() / 3;
-    if (point_in_polygon(boundary, c)) kept.push_back({all(f, 0), all(f, 1), all(f, 2)});
-    else ++out.removed_outside;
+    const Vec2 c =
+        (out.points.row(all(f, 0)) + out.points.row(all(f, 1)) + out.points.row(all(f, 2)))
+            .transpose() /
+        3;
+    if (point_in_polygon(boundary, c))
+      kept.push_back({all(f, 0), all(f, 1), all(f, 2)});
+    else
+      ++out.removed_outside;
   }
   // Topology: every boundary edge present once, in the loop's direction; every
   // other edge shared by exactly two triangles; every vertex used; a disk.
@@ -131,7 +138,8 @@ PieceTriangulation triangulate_piece(const std::string& piece, const Points2& bo
     for (int k = 0; k < 3; ++k) ++half[{t[k], t[(k + 1) % 3]}];
   std::set<std::pair<int, int>> undirected;
   for (const auto& [e, c] : half) {
-    if (c != 1) fail("has a repeated edge " + std::to_string(e.first) + "-" + std::to_string(e.second));
+    if (c != 1)
+      fail("has a repeated edge " + std::to_string(e.first) + "-" + std::to_string(e.second));
     undirected.insert({std::min(e.first, e.second), std::max(e.first, e.second)});
   }
   for (int i = 0; i < nb; ++i) {
@@ -143,7 +151,8 @@ PieceTriangulation triangulate_piece(const std::string& piece, const Points2& bo
   for (const auto& [e, c] : half) {
     const bool is_boundary = (e.second == (e.first + 1) % nb) && e.first < nb && e.second < nb;
     if (!is_boundary && !half.count({e.second, e.first}))
-      fail("has an extra boundary edge " + std::to_string(e.first) + "-" + std::to_string(e.second));
+      fail("has an extra boundary edge " + std::to_string(e.first) + "-" +
+           std::to_string(e.second));
   }
   std::vector<char> used(nb + ni, 0);
   for (const auto& t : kept)
@@ -154,7 +163,8 @@ PieceTriangulation triangulate_piece(const std::string& piece, const Points2& bo
   if (euler != 1) fail("is not a disk (V - E + F = " + std::to_string(euler) + ")");
 
   out.faces.resize(kept.size(), 3);
-  for (std::size_t k = 0; k < kept.size(); ++k) out.faces.row(k) << kept[k][0], kept[k][1], kept[k][2];
+  for (std::size_t k = 0; k < kept.size(); ++k)
+    out.faces.row(k) << kept[k][0], kept[k][1], kept[k][2];
 
   // Umbrella smoothing of the interior points; a move that would fold a
   // triangle is not made.

@@ -21,16 +21,16 @@ enum class VertexLock { free, fixed, vertical_only };
 
 /// Options for triangulate_piece.
 struct TriangulateOptions {
-  int smoothing_iterations = 3;  ///< Laplacian (umbrella) passes over free vertices
-  double smoothing_weight = 0.5; ///< step towards the neighbours' mean, in (0, 1]
+  int smoothing_iterations = 3;   ///< Laplacian (umbrella) passes over free vertices
+  double smoothing_weight = 0.5;  ///< step towards the neighbours' mean, in (0, 1]
 };
 
 /// A piece's triangulation in its parameter plane.
 struct PieceTriangulation {
-  Points2 points;                 ///< #V by 2: the boundary loop first, then interior points
-  Faces faces;                    ///< #F by 3, counter-clockwise
-  int boundary_count = 0;         ///< the first boundary_count points are the loop
-  int removed_outside = 0;        ///< triangles dropped because they lay outside the boundary
+  Points2 points;           ///< #V by 2: the boundary loop first, then interior points
+  Faces faces;              ///< #F by 3, counter-clockwise
+  int boundary_count = 0;   ///< the first boundary_count points are the loop
+  int removed_outside = 0;  ///< triangles dropped because they lay outside the boundary
 };
 
 /// \brief Triangulate the polygon `boundary` (#B by 2, counter-clockwise, no

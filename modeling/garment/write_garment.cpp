@@ -72,23 +72,35 @@ std::string svg_piece_elements(const GarmentPiece& p, const Vec2& off, double to
   };
   std::string s = fmt::format("<g id=\"{}\">\n", p.name);
   s += poly(cut_points(p), "class=\"cut\" fill=\"none\" stroke=\"#000\" stroke-width=\"0.5\"");
-  s += poly(sew_points(p), "class=\"sew\" fill=\"none\" stroke=\"#555\" stroke-width=\"0.35\" stroke-dasharray=\"4 2\"");
+  s += poly(
+      sew_points(p),
+      "class=\"sew\" fill=\"none\" stroke=\"#555\" stroke-width=\"0.35\" stroke-dasharray=\"4 2\"");
   for (const auto& n : p.notches)
-    s += fmt::format("<line class=\"notch\" x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"#000\" stroke-width=\"0.5\"/>\n",
-                     f3(X(n[0])), f3(Y(n[0])), f3(X(n[1])), f3(Y(n[1])));
+    s += fmt::format(
+        "<line class=\"notch\" x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"#000\" "
+        "stroke-width=\"0.5\"/>\n",
+        f3(X(n[0])), f3(Y(n[0])), f3(X(n[1])), f3(Y(n[1])));
   const Vec2 a = p.grain[0], b = p.grain[1];
-  s += fmt::format("<line class=\"grain\" x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"#000\" stroke-width=\"0.5\"/>\n",
-                   f3(X(a)), f3(Y(a)), f3(X(b)), f3(Y(b)));
+  s += fmt::format(
+      "<line class=\"grain\" x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"#000\" "
+      "stroke-width=\"0.5\"/>\n",
+      f3(X(a)), f3(Y(a)), f3(X(b)), f3(Y(b)));
   for (const auto& [tip, dir] : {std::pair{b, Vec2(0, -1)}, std::pair{a, Vec2(0, 1)}}) {
     const Vec2 l = tip + 8 * dir + Vec2(-3, 0), r = tip + 8 * dir + Vec2(3, 0);
-    s += fmt::format("<polyline class=\"grain\" points=\"{},{} {},{} {},{}\" fill=\"none\" stroke=\"#000\" stroke-width=\"0.5\"/>\n",
-                     f3(X(l)), f3(Y(l)), f3(X(tip)), f3(Y(tip)), f3(X(r)), f3(Y(r)));
+    s += fmt::format(
+        "<polyline class=\"grain\" points=\"{},{} {},{} {},{}\" fill=\"none\" stroke=\"#000\" "
+        "stroke-width=\"0.5\"/>\n",
+        f3(X(l)), f3(Y(l)), f3(X(tip)), f3(Y(tip)), f3(X(r)), f3(Y(r)));
   }
   const Vec2 c = 0.5 * (a + b) + Vec2(6, 0);
-  s += fmt::format("<text class=\"name\" x=\"{}\" y=\"{}\" font-family=\"sans-serif\" font-size=\"10\">{}</text>\n",
-                   f3(X(c)), f3(Y(c)), p.name);
-  s += fmt::format("<text x=\"{}\" y=\"{}\" font-family=\"sans-serif\" font-size=\"6\">cut 1, seam allowance included</text>\n",
-                   f3(X(c)), f3(Y(c) + 9));
+  s += fmt::format(
+      "<text class=\"name\" x=\"{}\" y=\"{}\" font-family=\"sans-serif\" "
+      "font-size=\"10\">{}</text>\n",
+      f3(X(c)), f3(Y(c)), p.name);
+  s += fmt::format(
+      "<text x=\"{}\" y=\"{}\" font-family=\"sans-serif\" font-size=\"6\">cut 1, seam allowance "
+      "included</text>\n",
+      f3(X(c)), f3(Y(c) + 9));
   s += "</g>\n";
   return s;
 }
@@ -96,13 +108,16 @@ std::string svg_piece_elements(const GarmentPiece& p, const Vec2& off, double to
 std::string svg_document(double w, double h, const std::string& body) {
   return fmt::format(
       "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
-      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{0}mm\" height=\"{1}mm\" viewBox=\"0 0 {0} {1}\">\n{2}</svg>\n",
+      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{0}mm\" height=\"{1}mm\" viewBox=\"0 0 "
+      "{0} {1}\">\n{2}</svg>\n",
       f3(w), f3(h), body);
 }
 
 // ---- DXF (R12) ----------------------------------------------------------------
 
-void pair(std::string& s, int code, const std::string& value) { s += fmt::format("{}\n{}\n", code, value); }
+void pair(std::string& s, int code, const std::string& value) {
+  s += fmt::format("{}\n{}\n", code, value);
+}
 void pair(std::string& s, int code, double value) { s += fmt::format("{}\n{:.4f}\n", code, value); }
 void pair(std::string& s, int code, int value) { s += fmt::format("{}\n{}\n", code, value); }
 
@@ -120,7 +135,8 @@ void dxf_line(std::string& s, const Vec2& a, const Vec2& b, const std::string& l
   pair(s, 10, a.x()), pair(s, 20, a.y()), pair(s, 30, 0.0);
   pair(s, 11, b.x()), pair(s, 21, b.y()), pair(s, 31, 0.0);
 }
-void dxf_text(std::string& s, const Vec2& at, double height, const std::string& text, const std::string& layer) {
+void dxf_text(std::string& s, const Vec2& at, double height, const std::string& text,
+              const std::string& layer) {
   pair(s, 0, "TEXT"), pair(s, 8, layer);
   pair(s, 10, at.x()), pair(s, 20, at.y()), pair(s, 30, 0.0), pair(s, 40, height), pair(s, 1, text);
 }
@@ -148,9 +164,12 @@ std::string garment_preview_svg(const Garment& g) {
   std::string body = "<rect width=\"100%\" height=\"100%\" fill=\"#fff\"/>\n";
   for (std::size_t i = 0; i < g.pieces.size(); ++i)
     body += svg_piece_elements(g.pieces[i], offs[i], total.hi.y(), m);
-  body += fmt::format("<text x=\"{}\" y=\"{}\" font-family=\"sans-serif\" font-size=\"12\">sartor {} pattern, mm</text>\n",
-                      m, total.hi.y() + 2 * m, to_string(g.type));
-  return svg_document(total.hi.x() - total.lo.x() + 2 * m, total.hi.y() - total.lo.y() + 3 * m, body);
+  body += fmt::format(
+      "<text x=\"{}\" y=\"{}\" font-family=\"sans-serif\" font-size=\"12\">sartor {} pattern, "
+      "mm</text>\n",
+      m, total.hi.y() + 2 * m, to_string(g.type));
+  return svg_document(total.hi.x() - total.lo.x() + 2 * m, total.hi.y() - total.lo.y() + 3 * m,
+                      body);
 }
 
 std::string garment_dxf(const Garment& g) {
@@ -164,10 +183,12 @@ std::string garment_dxf(const Garment& g) {
   pair(s, 0, "LTYPE"), pair(s, 2, "CONTINUOUS"), pair(s, 70, 0), pair(s, 3, "Solid line");
   pair(s, 72, 65), pair(s, 73, 0), pair(s, 40, 0.0);
   pair(s, 0, "ENDTAB");
-  const std::vector<std::pair<std::string, int>> layers{{"0", 7}, {"1", 7}, {"4", 1}, {"7", 3}, {"14", 5}};
+  const std::vector<std::pair<std::string, int>> layers{
+      {"0", 7}, {"1", 7}, {"4", 1}, {"7", 3}, {"14", 5}};
   pair(s, 0, "TABLE"), pair(s, 2, "LAYER"), pair(s, 70, int(layers.size()));
   for (const auto& [name, colour] : layers) {
-    pair(s, 0, "LAYER"), pair(s, 2, name), pair(s, 70, 0), pair(s, 62, colour), pair(s, 6, "CONTINUOUS");
+    pair(s, 0, "LAYER"), pair(s, 2, name), pair(s, 70, 0), pair(s, 62, colour),
+        pair(s, 6, "CONTINUOUS");
   }
   pair(s, 0, "ENDTAB");
   pair(s, 0, "ENDSEC");
@@ -207,12 +228,15 @@ nlohmann::json garment_summary(const Garment& g) {
     q["name"] = p.name;
     q["vertices"] = p.mesh.vertices.rows();
     q["triangles"] = p.mesh.faces.rows();
-    q["strain"] = {{"rms", p.strain.rms}, {"max", p.strain.max}, {"area_change", p.strain.area_change},
+    q["strain"] = {{"rms", p.strain.rms},
+                   {"max", p.strain.max},
+                   {"area_change", p.strain.area_change},
                    {"folded_triangles", p.strain.folded}};
     q["sew_line_length"] = sew_line_length(p);
     q["notches"] = p.notches.size();
     auto& darts = q["darts"] = nlohmann::json::array();
-    for (const auto& d : p.darts) darts.push_back({{"name", d.name}, {"intake", d.intake_mm}, {"length", d.length_mm}});
+    for (const auto& d : p.darts)
+      darts.push_back({{"name", d.name}, {"intake", d.intake_mm}, {"length", d.length_mm}});
     auto& segs = q["segments"] = nlohmann::json::array();
     for (const auto& s : p.segments)
       segs.push_back({{"name", s.name}, {"length_3d", s.length_3d}, {"length_2d", s.length_2d}});
@@ -220,22 +244,31 @@ nlohmann::json garment_summary(const Garment& g) {
   }
   auto& seams = j["seams"] = nlohmann::json::array();
   for (const auto& s : g.seams)
-    seams.push_back({{"a", s.piece_a + "." + s.segment_a}, {"b", s.piece_b + "." + s.segment_b},
-                     {"length_a", s.length_a}, {"length_b", s.length_b}});
+    seams.push_back({{"a", s.piece_a + "." + s.segment_a},
+                     {"b", s.piece_b + "." + s.segment_b},
+                     {"length_a", s.length_a},
+                     {"length_b", s.length_b}});
   auto& girths = j["girths"] = nlohmann::json::array();
   for (const auto& c : g.girths)
-    girths.push_back({{"level", c.level}, {"z", c.z}, {"body", c.body}, {"ease", c.ease}, {"garment", c.garment}});
-  j["stitched"] = {{"vertices", g.stitched.vertices.rows()}, {"triangles", g.stitched.faces.rows()},
+    girths.push_back({{"level", c.level},
+                      {"z", c.z},
+                      {"body", c.body},
+                      {"ease", c.ease},
+                      {"garment", c.garment}});
+  j["stitched"] = {{"vertices", g.stitched.vertices.rows()},
+                   {"triangles", g.stitched.faces.rows()},
                    {"boundary_loops", g.stitched_boundary_loops}};
   return j;
 }
 
-std::vector<std::filesystem::path> write_garment(const Garment& g, const std::filesystem::path& dir) {
+std::vector<std::filesystem::path> write_garment(const Garment& g,
+                                                 const std::filesystem::path& dir) {
   namespace fs = std::filesystem;
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec || !fs::is_directory(dir))
-    throw IoError(dir.string() + ": cannot create the output folder" + (ec ? " (" + ec.message() + ")" : ""));
+    throw IoError(dir.string() + ": cannot create the output folder" +
+                  (ec ? " (" + ec.message() + ")" : ""));
   // Everything in memory first, so a failure while making a file writes nothing.
   std::vector<std::pair<fs::path, std::string>> files;
   for (const auto& p : g.pieces) files.emplace_back(dir / (p.name + ".svg"), piece_svg(p));

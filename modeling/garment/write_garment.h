@@ -6,10 +6,9 @@
 /// piece, placed by an INSERT), an SVG preview of the set, and a JSON summary.
 
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "modeling/garment/make_garment.h"
 
@@ -42,6 +41,7 @@ nlohmann::json garment_summary(const Garment& garment);
 /// each is written to a temporary name and renamed.
 /// \return the paths written
 /// \throw IoError naming the path that could not be written
-std::vector<std::filesystem::path> write_garment(const Garment& garment, const std::filesystem::path& dir);
+std::vector<std::filesystem::path> write_garment(const Garment& garment,
+                                                 const std::filesystem::path& dir);
 
 }  // namespace sartor::modeling

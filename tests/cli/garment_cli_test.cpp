@@ -23,13 +23,18 @@ Result garment(const std::string& args) {
   return r;
 }
 
-std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
+// Single-quoted for the shell (appending: GCC 12 warns falsely on "'" + s + "'").
+std::string q(const fs::path& p) {
+  std::string out(1, '\'');
+  out.append(p.string()).push_back('\'');
+  return out;
+}
 
 TEST(GarmentCli, writes_the_garment_and_prints_json) {
   const fs::path dir = test::scratch_dir();
   modeling::write_model(dir / "body.model.json", test::garment_test_body());
-  const Result r = garment("--model " + q(dir / "body.model.json") + " --type skirt --ease waist=40,hip=80 --json -o " +
-                           q(dir / "out"));
+  const Result r = garment("--model " + q(dir / "body.model.json") +
+                           " --type skirt --ease waist=40,hip=80 --json -o " + q(dir / "out"));
   ASSERT_EQ(r.code, 0) << r.err;
   const auto doc = nlohmann::json::parse(r.out);
   EXPECT_EQ(doc["type"], "skirt");
@@ -38,7 +43,8 @@ TEST(GarmentCli, writes_the_garment_and_prints_json) {
     EXPECT_DOUBLE_EQ(c["ease"].get<double>(), c["level"] == "waist" ? 40.0 : 80.0);
     EXPECT_NEAR(c["garment"].get<double>(), c["body"].get<double>() + c["ease"].get<double>(), 2.0);
   }
-  for (const char* f : {"garment.glb", "garment.obj", "pattern.dxf", "preview.svg", "skirt_front.svg", "skirt_back.svg"})
+  for (const char* f : {"garment.glb", "garment.obj", "pattern.dxf", "preview.svg",
+                        "skirt_front.svg", "skirt_back.svg"})
     EXPECT_TRUE(fs::exists(dir / "out" / f)) << f;
 }
 

@@ -46,10 +46,12 @@ TEST(CubicBSpline, samples_are_evenly_spaced_and_keep_the_ends) {
 TEST(CubicBSpline, rejects_too_few_or_coincident_points) {
   Points2 one(1, 2);
   one << 0, 0;
-  EXPECT_TRUE(test::throws_with<InvalidInputError>([&] { CubicBSpline(one, false); }, {"at least 2"}));
+  EXPECT_TRUE(
+      test::throws_with<InvalidInputError>([&] { CubicBSpline(one, false); }, {"at least 2"}));
   Points2 dup(3, 2);
   dup << 0, 0, 0, 0, 1, 1;
-  EXPECT_TRUE(test::throws_with<InvalidInputError>([&] { CubicBSpline(dup, false); }, {"coincide"}));
+  EXPECT_TRUE(
+      test::throws_with<InvalidInputError>([&] { CubicBSpline(dup, false); }, {"coincide"}));
 }
 
 }  // namespace

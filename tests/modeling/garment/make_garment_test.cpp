@@ -37,8 +37,9 @@ TEST(MakeGarment, girths_are_body_girth_plus_ease_within_2_mm) {
 }
 
 TEST(MakeGarment, ease_per_zone_reaches_the_garment) {
-  const Garment g = make_garment(test::garment_test_body(),
-                                 {.type = GarmentType::skirt, .ease = {.bust = 0, .waist = 20, .hip = 120}});
+  const Garment g =
+      make_garment(test::garment_test_body(),
+                   {.type = GarmentType::skirt, .ease = {.bust = 0, .waist = 20, .hip = 120}});
   ASSERT_EQ(g.girths.size(), 2u);
   EXPECT_EQ(g.girths[0].level, "waist");
   EXPECT_NEAR(g.girths[0].garment, g.girths[0].body + 20, 2.0);
@@ -49,8 +50,8 @@ TEST(MakeGarment, dress_has_the_pieces_and_openings_of_a_sleeveless_dress) {
   const Garment& g = dress();
   std::set<std::string> names;
   for (const auto& p : g.pieces) names.insert(p.name);
-  EXPECT_EQ(names, (std::set<std::string>{"bodice_front", "bodice_back", "shoulder_left", "shoulder_right",
-                                          "skirt_front", "skirt_back"}));
+  EXPECT_EQ(names, (std::set<std::string>{"bodice_front", "bodice_back", "shoulder_left",
+                                          "shoulder_right", "skirt_front", "skirt_back"}));
   // Stitched along every seam, the garment is open at the neck, the two
   // armholes and the hem only.
   EXPECT_EQ(g.stitched_boundary_loops, 4);
@@ -112,7 +113,8 @@ TEST(MakeGarment, sewn_seams_agree_with_their_shared_3d_length) {
 }
 
 TEST(MakeGarment, cut_line_lies_outside_the_sew_line_by_the_seam_allowance) {
-  const Garment g = make_garment(test::garment_test_body(), {.type = GarmentType::skirt, .seam_allowance_mm = 15});
+  const Garment g = make_garment(test::garment_test_body(),
+                                 {.type = GarmentType::skirt, .seam_allowance_mm = 15});
   for (const auto& p : g.pieces) {
     ASSERT_GT(p.cut_line.rows(), 3);
     // Areas: the cut polygon is larger by about perimeter x allowance.
@@ -127,7 +129,8 @@ TEST(MakeGarment, cut_line_lies_outside_the_sew_line_by_the_seam_allowance) {
     Points2 sew(p.boundary.size(), 2);
     for (std::size_t i = 0; i < p.boundary.size(); ++i) sew.row(i) = p.flat.row(p.boundary[i]);
     double perimeter = 0;
-    for (int i = 0; i < p.cut_line.rows(); ++i) perimeter += (p.cut_line.row((i + 1) % p.cut_line.rows()) - p.cut_line.row(i)).norm();
+    for (int i = 0; i < p.cut_line.rows(); ++i)
+      perimeter += (p.cut_line.row((i + 1) % p.cut_line.rows()) - p.cut_line.row(i)).norm();
     const double grow = area(p.cut_line) - area(sew);
     EXPECT_GT(grow, 0.8 * 15 * (perimeter - 2 * M_PI * 15)) << p.name;
     EXPECT_FALSE(p.notches.empty()) << p.name;
@@ -141,7 +144,8 @@ TEST(MakeGarment, rejects_bad_options) {
   EXPECT_TRUE(test::throws_with<InvalidInputError>(
       [&] { make_garment(body, {.grid_spacing_mm = 1}); }, {"grid_spacing"}));
   EXPECT_TRUE(test::throws_with<InvalidInputError>(
-      [&] { make_garment(body, {.type = GarmentType::skirt, .skirt_length_mm = 50}); }, {"skirt length", "above the hip"}));
+      [&] { make_garment(body, {.type = GarmentType::skirt, .skirt_length_mm = 50}); },
+      {"skirt length", "above the hip"}));
   EXPECT_TRUE(test::throws_with<InvalidInputError>([&] { parse_garment_type("coat"); }, {"coat"}));
 }
 

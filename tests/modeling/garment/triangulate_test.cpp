@@ -27,12 +27,18 @@ TEST(BowyerWatson, triangulation_is_delaunay_and_complete) {
     ASSERT_GT(cross, 0) << "triangle " << t << " is not counter-clockwise";
     area += 0.5 * cross;
     // Empty circumcircle.
-    const double d = 2 * (a.x() * (b.y() - c.y()) + b.x() * (c.y() - a.y()) + c.x() * (a.y() - b.y()));
-    const Vec2 o((a.squaredNorm() * (b.y() - c.y()) + b.squaredNorm() * (c.y() - a.y()) + c.squaredNorm() * (a.y() - b.y())) / d,
-                 (a.squaredNorm() * (c.x() - b.x()) + b.squaredNorm() * (a.x() - c.x()) + c.squaredNorm() * (b.x() - a.x())) / d);
+    const double d =
+        2 * (a.x() * (b.y() - c.y()) + b.x() * (c.y() - a.y()) + c.x() * (a.y() - b.y()));
+    const Vec2 o((a.squaredNorm() * (b.y() - c.y()) + b.squaredNorm() * (c.y() - a.y()) +
+                  c.squaredNorm() * (a.y() - b.y())) /
+                     d,
+                 (a.squaredNorm() * (c.x() - b.x()) + b.squaredNorm() * (a.x() - c.x()) +
+                  c.squaredNorm() * (b.x() - a.x())) /
+                     d);
     const double r2 = (a - o).squaredNorm();
     for (int i = 0; i < p.rows(); ++i)
-      ASSERT_GE((p.row(i).transpose() - o).squaredNorm(), r2 * (1 - 1e-9)) << "point " << i << " in triangle " << t;
+      ASSERT_GE((p.row(i).transpose() - o).squaredNorm(), r2 * (1 - 1e-9))
+          << "point " << i << " in triangle " << t;
   }
   EXPECT_NEAR(area, polygon_area(convex_hull(p)), 1e-6);
 }
@@ -66,7 +72,8 @@ TEST(TriangulatePiece, l_shape_keeps_its_boundary_and_area) {
   EXPECT_GT(t.removed_outside, 0);  // the notch of the L lies inside the hull
   double area = 0;
   for (int f = 0; f < t.faces.rows(); ++f) {
-    const Vec2 a = t.points.row(t.faces(f, 0)), b = t.points.row(t.faces(f, 1)), c = t.points.row(t.faces(f, 2));
+    const Vec2 a = t.points.row(t.faces(f, 0)), b = t.points.row(t.faces(f, 1)),
+               c = t.points.row(t.faces(f, 2));
     area += 0.5 * ((b - a).x() * (c - a).y() - (b - a).y() * (c - a).x());
   }
   EXPECT_NEAR(area, 60 * 60 - 30 * 30, 1e-6);
@@ -79,13 +86,15 @@ TEST(TriangulatePiece, smoothing_respects_locks) {
   std::vector<VertexLock> locks(l.interior.rows(), VertexLock::free);
   locks[0] = VertexLock::fixed;
   locks[1] = VertexLock::vertical_only;
-  const PieceTriangulation t = triangulate_piece("L", l.boundary, l.interior, locks, {.smoothing_iterations = 5});
+  const PieceTriangulation t =
+      triangulate_piece("L", l.boundary, l.interior, locks, {.smoothing_iterations = 5});
   const int nb = t.boundary_count;
   EXPECT_EQ(t.points.row(nb), l.interior.row(0));
   EXPECT_EQ(t.points(nb + 1, 0), l.interior(1, 0));
   // The free points moved (the jittered grid is pulled straight).
   double moved = 0;
-  for (int i = 2; i < l.interior.rows(); ++i) moved += (t.points.row(nb + i) - l.interior.row(i)).norm();
+  for (int i = 2; i < l.interior.rows(); ++i)
+    moved += (t.points.row(nb + i) - l.interior.row(i)).norm();
   EXPECT_GT(moved, 0.01);
 }
 
@@ -94,8 +103,8 @@ TEST(TriangulatePiece, a_point_across_the_boundary_is_reported) {
   square << 0, 0, 100, 0, 100, 100, 0, 100;
   Points2 inside(1, 2);
   inside << 50, -1;  // just outside the bottom edge: that edge is no longer Delaunay
-  EXPECT_TRUE(test::throws_with<SolverError>([&] { triangulate_piece("square", square, inside, {}); },
-                                             {"square", "lost boundary edge"}));
+  EXPECT_TRUE(test::throws_with<SolverError>(
+      [&] { triangulate_piece("square", square, inside, {}); }, {"square", "lost boundary edge"}));
 }
 
 }  // namespace

@@ -45,12 +45,16 @@ print(json.dumps(out))
 )";
 
 TEST(WriteGarment, dxf_reads_back_with_ezdxf_in_the_aama_layers) {
-  if (test::run("/usr/bin/python3 -c 'import ezdxf' 2>/dev/null") != 0) GTEST_SKIP() << "python3-ezdxf is not installed";
+  if (test::run("/usr/bin/python3 -c 'import ezdxf' 2>/dev/null") != 0)
+    GTEST_SKIP() << "python3-ezdxf is not installed";
   const fs::path dir = test::scratch_dir();
   test::write_file(dir / "read_dxf.py", kReadDxf);
   test::write_file(dir / "pattern.dxf", garment_dxf(bodice()));
   std::string out;
-  ASSERT_EQ(test::run("/usr/bin/python3 '" + (dir / "read_dxf.py").string() + "' '" + (dir / "pattern.dxf").string() + "'", &out), 0);
+  ASSERT_EQ(test::run("/usr/bin/python3 '" + (dir / "read_dxf.py").string() + "' '" +
+                          (dir / "pattern.dxf").string() + "'",
+                      &out),
+            0);
   const auto doc = nlohmann::json::parse(out);
   ASSERT_EQ(doc["blocks"].size(), bodice().pieces.size());
   ASSERT_EQ(doc["inserts"].size(), bodice().pieces.size());
@@ -60,13 +64,15 @@ TEST(WriteGarment, dxf_reads_back_with_ezdxf_in_the_aama_layers) {
     // Layer 14: the sew line, closed, as long as the pattern's.
     ASSERT_EQ(b["polylines"]["14"].size(), 1u) << p.name;
     EXPECT_TRUE(b["polylines"]["14"][0]["closed"].get<bool>());
-    EXPECT_NEAR(b["polylines"]["14"][0]["length"].get<double>(), sew_line_length(p), 0.01) << p.name;
+    EXPECT_NEAR(b["polylines"]["14"][0]["length"].get<double>(), sew_line_length(p), 0.01)
+        << p.name;
     // Layer 1: the cut line, closed, longer than the sew line of a convex-ish piece
     // less its darts; and the piece name.
     ASSERT_EQ(b["polylines"]["1"].size(), 1u) << p.name;
     EXPECT_TRUE(b["polylines"]["1"][0]["closed"].get<bool>());
     bool named = false;
-    for (const auto& t : b["texts"]) named = named || (t[0] == "1" && t[1] == "Piece Name: " + p.name);
+    for (const auto& t : b["texts"])
+      named = named || (t[0] == "1" && t[1] == "Piece Name: " + p.name);
     EXPECT_TRUE(named) << p.name;
     EXPECT_EQ(b["lines"].value("4", 0), int(p.notches.size())) << p.name;
     EXPECT_EQ(b["lines"].value("7", 0), 1) << p.name;
@@ -84,7 +90,8 @@ TEST(WriteGarment, writes_every_file_and_the_meshes_read_back) {
   EXPECT_EQ(glb.faces.rows(), bodice().stitched.faces.rows());
   const std::string svg = test::slurp(dir / "bodice_front.svg");
   EXPECT_NE(svg.find("mm\" height="), std::string::npos);
-  for (const char* cls : {"class=\"cut\"", "class=\"sew\"", "class=\"grain\"", "class=\"notch\"", ">bodice_front<"})
+  for (const char* cls :
+       {"class=\"cut\"", "class=\"sew\"", "class=\"grain\"", "class=\"notch\"", ">bodice_front<"})
     EXPECT_NE(svg.find(cls), std::string::npos) << cls;
   const auto summary = nlohmann::json::parse(test::slurp(dir / "garment.json"));
   EXPECT_EQ(summary["pieces"].size(), bodice().pieces.size());
@@ -94,7 +101,8 @@ TEST(WriteGarment, writes_every_file_and_the_meshes_read_back) {
 TEST(WriteGarment, an_unwritable_folder_is_an_io_error) {
   const fs::path dir = test::scratch_dir();
   test::write_file(dir / "file", "x");
-  EXPECT_TRUE(test::throws_with<IoError>([&] { write_garment(bodice(), dir / "file" / "sub"); }, {"file"}));
+  EXPECT_TRUE(
+      test::throws_with<IoError>([&] { write_garment(bodice(), dir / "file" / "sub"); }, {"file"}));
 }
 
 }  // namespace
