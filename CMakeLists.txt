@@ -82,6 +82,11 @@ add_library(sartor_modeling
   modeling/scan/orient.cpp
   modeling/scan/process_scan.cpp
   modeling/scan/fit_body.cpp
+  modeling/garment/bspline.cpp
+  modeling/garment/triangulate.cpp
+  modeling/garment/flatten.cpp
+  modeling/garment/make_garment.cpp
+  modeling/garment/write_garment.cpp
 )
 add_library(sartor::modeling ALIAS sartor_modeling)
 target_include_directories(sartor_modeling PUBLIC
@@ -146,6 +151,7 @@ add_executable(sartor
   cli/cmd_sizes.cpp
   cli/cmd_nearest.cpp
   cli/cmd_sql.cpp
+  cli/cmd_garment.cpp
 )
 target_compile_options(sartor PRIVATE ${SARTOR_WARNINGS})
 target_compile_definitions(sartor PRIVATE SARTOR_VERSION="${PROJECT_VERSION}")

@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   sartor::cli::register_train(app);
   sartor::cli::register_generate(app);
   sartor::cli::register_database(app);
+  sartor::cli::register_garment(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -49,6 +49,7 @@ packages=(
   cmake ninja-build g++
   libeigen3-dev libceres-dev libopenmesh-dev libdraco-dev libfmt-dev
   libsqlite3-dev libgtest-dev libcli11-dev nlohmann-json3-dev
+  python3-ezdxf
 )
 if [[ "$bench" == ON ]]; then packages+=(python3-open3d); fi
 missing=()

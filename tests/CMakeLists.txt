@@ -53,9 +53,16 @@ sartor_test(measure_cli_test cli/measure_test.cpp)
 sartor_test(db_store_test db/store_test.cpp db/filter_test.cpp db/query_test.cpp db/ingest_test.cpp
   db/stream_test.cpp)
 sartor_test(db_cli_test cli/db_cli_test.cpp)
+sartor_test(garment_test
+  modeling/garment/bspline_test.cpp
+  modeling/garment/triangulate_test.cpp
+  modeling/garment/flatten_test.cpp
+  modeling/garment/make_garment_test.cpp
+  modeling/garment/write_garment_test.cpp
+  cli/garment_cli_test.cpp)
 
 if(SARTOR_BUILD_BENCHMARKS)
-  foreach(b bench_synth bench_scan_prep bench_scan bench_surrogate bench_db)
+  foreach(b bench_synth bench_scan_prep bench_scan bench_surrogate bench_db bench_garment)
     add_executable(${b} bench/${b}.cpp)
     target_compile_options(${b} PRIVATE ${SARTOR_WARNINGS})
     target_link_libraries(${b} PRIVATE sartor_modeling sartor_db sartor_surrogate fmt::fmt
