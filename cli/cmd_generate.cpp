@@ -20,6 +20,8 @@
 #include "modeling/io/measurements_io.h"
 #include "modeling/io/mesh_io.h"
 #include "modeling/io/model_io.h"
+#include "db/schema.h"
+#include "db/store.h"
 #include "surrogate/generate.h"
 #include "surrogate/surrogate.h"
 
@@ -33,6 +35,7 @@ using namespace sartor::surrogate;
 
 struct GenerateArgs {
   std::string surrogate;      // surrogate JSON written by `sartor train`
+  std::string db;             // or the newest surrogate stored in a database
   std::string sex;            // "" when the file holds one sex only
   std::string from;           // measurement file (.smis, .vit, sartor or FreeSewing JSON)
   std::map<std::string, double> flags;  // catalogue name -> value from --<name> flags
@@ -93,18 +96,41 @@ void run_generate(const GenerateArgs& args) {
   if (given.empty())
     throw InvalidInputError("no measurements: give some (--stature, --bust-girth, ...) or --from FILE");
 
-  const std::vector<Surrogate> models = read_surrogates(args.surrogate);
+  if (args.surrogate.empty() == args.db.empty())
+    throw InvalidInputError("give exactly one of --surrogate FILE and --db FILE");
+  std::vector<Surrogate> models;
+  if (!args.db.empty()) {
+    db::Database store = db::open_store(args.db, {.read_only = true});
+    for (const char* sx : {"female", "male"}) {
+      if (!args.sex.empty() && args.sex != sx) continue;
+      if (auto rec = db::get_surrogate(store, sx)) {
+        nlohmann::json doc;
+        try {
+          doc = nlohmann::json::parse(rec->model_json);
+        } catch (const std::exception& e) {
+          throw InvalidInputError(fmt::format("{}: the stored {} surrogate is not JSON ({})", args.db, sx, e.what()));
+        }
+        for (auto& m : surrogates_from_json(doc, args.db)) models.push_back(std::move(m));
+      }
+    }
+    if (models.empty())
+      throw InvalidInputError(fmt::format("{}: no {}surrogate stored; run `sartor train --db {}` first", args.db,
+                                          args.sex.empty() ? "" : args.sex + " ", args.db));
+  } else {
+    models = read_surrogates(args.surrogate);
+  }
+  const std::string source = args.db.empty() ? args.surrogate : args.db;
   const Surrogate* s = nullptr;
   if (args.sex.empty()) {
     if (models.size() != 1)
       throw InvalidInputError(fmt::format("{} holds surrogates of both sexes; choose one with --sex",
-                                          args.surrogate));
+                                          source));
     s = &models.front();
   } else {
     const Sex want = parse_sex(args.sex);
     for (const auto& m : models)
       if (m.sex() == want) s = &m;
-    if (!s) throw InvalidInputError(fmt::format("{}: no {} surrogate in the file", args.surrogate, args.sex));
+    if (!s) throw InvalidInputError(fmt::format("{}: no {} surrogate in it", source, args.sex));
   }
 
   GenerateResult r;
@@ -190,7 +216,8 @@ void register_generate(CLI::App& app) {
       "generate",
       "Generate a body from tape measurements with a trained surrogate: every given measurement "
       "within 1 mm on the body, the rest with 95% prediction intervals");
-  cmd->add_option("--surrogate", args->surrogate, "Surrogate file written by `sartor train`")->required();
+  cmd->add_option("--surrogate", args->surrogate, "Surrogate file written by `sartor train`");
+  cmd->add_option("--db", args->db, "Use the newest surrogate stored in this database (`sartor train --db`)");
   cmd->add_option("--sex", args->sex, "female or male (may be left out when the file holds one)")
       ->check(CLI::IsMember({"female", "male"}));
   cmd->add_option("--from", args->from, "Measurements from a file (.smis, .vit, sartor or FreeSewing JSON)");

@@ -13,6 +13,8 @@
 #include <vector>
 
 #include "cli/common.h"
+#include "db/schema.h"
+#include "db/store.h"
 #include "modeling/core/errors.h"
 #include "modeling/synth/population.h"
 #include "surrogate/surrogate.h"
@@ -29,6 +31,7 @@ using namespace sartor::surrogate;
 struct TrainArgs {
   int from_ansur = 0;                     // ANSUR II rows per sex to synthesise
   std::string from_models;                // folder written by `sartor synth`
+  std::string db;                         // database: train on its bodies, store the result
   std::string ansur = "../shared/data/ansur2";  // folder of the ANSUR II CSVs
   std::string cache;                      // cache folder for synthesised bodies
   std::string sex;                        // "" for both
@@ -43,17 +46,20 @@ double since(std::chrono::steady_clock::time_point t0) {
 }
 
 void run_train(const TrainArgs& args) {
-  if ((args.from_ansur > 0) == !args.from_models.empty())
-    throw InvalidInputError("give exactly one of --from-ansur N and --from-models DIR");
+  if (int(args.from_ansur > 0) + int(!args.from_models.empty()) + int(!args.db.empty()) != 1)
+    throw InvalidInputError("give exactly one of --from-ansur N, --from-models DIR and --db FILE");
+  if (args.output.empty() && args.db.empty()) throw InvalidInputError("give -o FILE (or --db FILE to store it there)");
   if (args.from_ansur < 0) throw InvalidInputError("--from-ansur must be at least 1");
   if (args.folds < 0 || args.folds == 1) throw InvalidInputError("--folds must be 0 (none) or at least 2");
   const std::optional<Sex> sex = args.sex.empty() ? std::nullopt : std::optional<Sex>(parse_sex(args.sex));
   const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
   const unsigned jobs = args.jobs == 0 ? hw : args.jobs;
   // Fail on an unwritable output before the slow part.
-  const fs::path out_dir = fs::absolute(fs::path(args.output)).parent_path();
-  if (!fs::is_directory(out_dir))
-    throw IoError(fmt::format("{}: the folder {} does not exist", args.output, out_dir.string()));
+  if (!args.output.empty()) {
+    const fs::path out_dir = fs::absolute(fs::path(args.output)).parent_path();
+    if (!fs::is_directory(out_dir))
+      throw IoError(fmt::format("{}: the folder {} does not exist", args.output, out_dir.string()));
+  }
 
   const auto t0 = std::chrono::steady_clock::now();
   TrainingSet set;
@@ -72,6 +78,20 @@ void run_train(const TrainArgs& args) {
                                            .cache_dir = args.cache,
                                            .on_body = [&progress] { progress.tick(); }});
     log(fmt::format("synthesised {} bodies in {:.1f} s wall", set.size(), since(t0)));
+  } else if (!args.db.empty()) {
+    // The stored bodies: their feature models and measurements.
+    db::Database store = db::open_store(args.db);
+    db::BodyFilter filter;
+    if (sex) filter.sex = to_string(*sex);
+    const auto bodies = db::list_bodies(store, filter);
+    Progress progress("load", bodies.size());
+    for (const auto& b : bodies) {
+      progress.tick();
+      if (b.subject.sex != "female" && b.subject.sex != "male") continue;
+      const db::StoredBody body = db::load_body(store, b.id);
+      set.push_back({parse_sex(body.subject.sex), fmt::format("{}", body.id), body.model, body.measurements});
+    }
+    log(fmt::format("read {} bodies of known sex from {} in {:.1f} s", set.size(), args.db, since(t0)));
   } else {
     set = read_training_models(args.from_models, sex);
     log(fmt::format("read {} bodies from {} in {:.1f} s", set.size(), args.from_models, since(t0)));
@@ -88,8 +108,17 @@ void run_train(const TrainArgs& args) {
     log(r.brief_report());
     models.push_back(r.surrogate);
   }
-  write_surrogates(args.output, models);
-  log(fmt::format("trained in {:.1f} s; wrote {}", train_seconds, args.output));
+  if (!args.output.empty()) write_surrogates(args.output, models);
+  std::vector<std::int64_t> stored;
+  if (!args.db.empty()) {
+    db::Database store = db::open_store(args.db);
+    for (const auto& m : models)
+      stored.push_back(db::put_surrogate(store, to_string(m.sex()), surrogates_to_json({m}).dump(),
+                                         m.cv_report().dump()));
+  }
+  log(fmt::format("trained in {:.1f} s; {}", train_seconds,
+                  args.db.empty() ? "wrote " + args.output
+                                  : fmt::format("stored {} surrogate(s) in {}", stored.size(), args.db)));
 
   if (args.json) {
     nlohmann::json list = nlohmann::json::array();
@@ -131,7 +160,9 @@ void register_train(CLI::App& app) {
   cmd->add_option("--folds", args->folds, "Cross-validation folds by subject (0: none)")
       ->capture_default_str();
   cmd->add_option("--jobs,-j", args->jobs, "Worker threads (default: one per hardware thread)");
-  cmd->add_option("-o,--output", args->output, "Surrogate file to write (JSON)")->required();
+  cmd->add_option("--db", args->db,
+                  "Train on the bodies of this database and store the surrogate in it");
+  cmd->add_option("-o,--output", args->output, "Surrogate file to write (JSON)");
   cmd->add_flag("--json", args->json, "Print a JSON summary with the CV reports on stdout");
   cmd->callback([args] { run_train(*args); });
 }
