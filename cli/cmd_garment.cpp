@@ -12,7 +12,15 @@
 #include <sstream>
 #include <string>
 
+#include <map>
+
 #include "cli/common.h"
+#include "db/schema.h"
+#include "db/store.h"
+#include "modeling/core/catalogue.h"
+#include "modeling/synth/population.h"
+#include "surrogate/generate.h"
+#include "surrogate/surrogate.h"
 #include "modeling/core/errors.h"
 #include "modeling/garment/make_garment.h"
 #include "modeling/garment/write_garment.h"
@@ -27,6 +35,11 @@ using namespace sartor::modeling;
 
 struct GarmentArgs {
   std::string model;  // *.model.json
+  std::string body;   // a subject of --db (id or external id)
+  std::string db;     // database: --body, or its stored surrogate for the measurement flags
+  std::string surrogate;  // surrogate file for the measurement flags
+  std::string sex;
+  std::map<std::string, double> given;  // measurement flags, catalogue name -> mm
   std::string type = "bodice";
   std::string ease;  // "bust=80,waist=60,hip=60" (any subset)
   double seam_allowance = 10;
@@ -43,9 +56,45 @@ struct GarmentBody {
 };
 
 GarmentBody load_garment_body(const GarmentArgs& args) {
-  if (args.model.empty())
-    throw InvalidInputError("garment: give the body with --model BODY.model.json");
+  const int sources = int(!args.model.empty()) + int(!args.body.empty()) + int(!args.given.empty());
+  if (sources != 1)
+    throw InvalidInputError("garment: give the body one way: --model BODY.model.json, --body ID --db FILE, "
+                            "or measurement flags (--stature ... with --surrogate FILE or --db FILE)");
   GarmentBody b;
+  if (!args.body.empty()) {
+    if (args.db.empty()) throw InvalidInputError("garment: --body needs --db FILE");
+    db::Database store = db::open_store(args.db, {.read_only = true});
+    const db::StoredBody body = db::load_body(store, db::resolve_subject(store, args.body));
+    b.model = body.model;
+    b.id = body.subject.external_id.empty() ? fmt::format("subject-{}", body.id) : body.subject.external_id;
+    return b;
+  }
+  if (!args.given.empty()) {
+    // Made to measure: the generator's body for these measurements.
+    if (args.surrogate.empty() == args.db.empty())
+      throw InvalidInputError("garment: measurement flags need exactly one of --surrogate FILE and --db FILE");
+    if (args.sex.empty()) throw InvalidInputError("garment: measurement flags need --sex female|male");
+    const Sex want = parse_sex(args.sex);
+    std::vector<surrogate::Surrogate> models;
+    if (!args.db.empty()) {
+      db::Database store = db::open_store(args.db, {.read_only = true});
+      const auto rec = db::get_surrogate(store, args.sex);
+      if (!rec) throw InvalidInputError(fmt::format("{}: no {} surrogate stored; run `sartor train --db {}` first",
+                                                    args.db, args.sex, args.db));
+      models = surrogate::surrogates_from_json(nlohmann::json::parse(rec->model_json), args.db);
+    } else {
+      models = surrogate::read_surrogates(args.surrogate);
+    }
+    for (const auto& m : models)
+      if (m.sex() == want) {
+        const surrogate::GenerateResult r = surrogate::generate(m, args.given, {});
+        log(r.brief_report());
+        b.model = r.model;
+        b.id = "made-to-measure";
+        return b;
+      }
+    throw InvalidInputError(fmt::format("{}: no {} surrogate", args.db.empty() ? args.surrogate : args.db, args.sex));
+  }
   b.model = read_model(args.model);
   std::string stem = fs::path(args.model).filename().string();
   for (const std::string suffix : {".model.json", ".json"})
@@ -97,9 +146,9 @@ void run_garment(const GarmentArgs& args) {
   try {
     g = make_garment(body.model, opts);
   } catch (const InvalidInputError& e) {
-    throw InvalidInputError(args.model + ": " + e.what());
+    throw InvalidInputError((args.model.empty() ? body.id : args.model) + ": " + e.what());
   } catch (const SolverError& e) {
-    throw SolverError(args.model + ": " + e.what());
+    throw SolverError((args.model.empty() ? body.id : args.model) + ": " + e.what());
   }
   const auto files = write_garment(g, args.output);
   std::istringstream report(g.brief_report());
@@ -133,7 +182,18 @@ void register_garment(CLI::App& app) {
                                  "A garment prototype for a body: 3D garment (glb, obj), pattern "
                                  "pieces (svg, AAMA/ASTM D6673 dxf) and "
                                  "a preview");
-  cmd->add_option("--model", args->model, "Body feature model (*.model.json)")->required();
+  cmd->add_option("--model", args->model, "Body feature model (*.model.json)");
+  cmd->add_option("--body", args->body, "A stored subject (id or external id) of --db");
+  cmd->add_option("--db", args->db, "Database: the --body, or its surrogate for the measurement flags");
+  cmd->add_option("--surrogate", args->surrogate, "Surrogate file for the measurement flags");
+  cmd->add_option("--sex", args->sex, "Sex of the made-to-measure body (with measurement flags)");
+  // The measurement flags of `generate`: every catalogue length in mm.
+  for (const auto& m : builtin_catalogue().measurements) {
+    if (m.unit != "mm") continue;
+    const std::string name = m.name;
+    cmd->add_option_function<double>(m.flag(), [args, name](double v) { args->given[name] = v; },
+                                     "Made to measure: " + name + " (mm)");
+  }
   cmd->add_option("--type", args->type, "Garment")
       ->check(CLI::IsMember({"bodice", "dress", "skirt"}))
       ->capture_default_str();
