@@ -248,7 +248,10 @@ BodyMeasurement measure_rings(const BodyRings& R, const BodyTemplate& T) {
     }
   }
   const double hip_g = slice_stats(R, hip_z).girth;
-  auto [waist_g, waist_z] = torso_extremum(c, hip_z, bust_z, false);
+  // Plain variables, not a structured binding: lambdas below capture waist_z, which
+  // clang before 16 does not allow for bindings.
+  const std::pair<double, double> waist = torso_extremum(c, hip_z, bust_z, false);
+  const double waist_g = waist.first, waist_z = waist.second;
   out.levels["bust_level"] = bust_z;
   out.levels["waist_level"] = waist_z;
   out.levels["hip_level"] = hip_z;
