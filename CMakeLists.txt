@@ -81,6 +81,7 @@ add_library(sartor_modeling
   modeling/io/read_scan.cpp
   modeling/io/model_io.cpp
   modeling/io/measurements_io.cpp
+  modeling/io/html_view.cpp
   modeling/body/template_mesh.cpp
   modeling/body/build_mesh.cpp
   modeling/body/measure.cpp
@@ -133,6 +134,7 @@ add_executable(sartor
   cli/cmd_scan_sim.cpp
   cli/cmd_export.cpp
   cli/cmd_population_summary.cpp
+  cli/cmd_view.cpp
 )
 target_compile_options(sartor PRIVATE ${SARTOR_WARNINGS})
 target_compile_definitions(sartor PRIVATE SARTOR_VERSION="${PROJECT_VERSION}")

@@ -15,6 +15,7 @@ void register_synth(CLI::App& app);
 void register_scan_sim(CLI::App& app);
 void register_export(CLI::App& app);
 void register_population_summary(CLI::App& app);
+void register_view(CLI::App& app);
 
 /// Write a JSON document to stdout (pretty, one trailing newline).
 void print_json(const nlohmann::json& doc);

@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   sartor::cli::register_scan_sim(app);
   sartor::cli::register_export(app);
   sartor::cli::register_population_summary(app);
+  sartor::cli::register_view(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -47,6 +47,9 @@ sartor_test(scan_test
 sartor_test(db_test db/database_test.cpp)
 sartor_test(surrogate_test surrogate/shape_space_test.cpp)
 sartor_test(cli_test cli/cli_test.cpp)
+sartor_test(view_test cli/view_test.cpp)
+sartor_test(bad_input_test cli/bad_input_test.cpp)
+target_compile_definitions(view_test PRIVATE SARTOR_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 if(SARTOR_BUILD_BENCHMARKS)
   foreach(b bench_synth bench_scan_prep)
