@@ -193,8 +193,7 @@ void register_scan_sim(CLI::App& app) {
       "Scan a body mesh (OBJ, PLY, STL, GLB, DRC or a sartor *.model.json) with the simulated "
       "four-tower scanner; writes the points (binary PLY) and a JSON sidecar beside them");
   cmd->add_option("mesh", args->input, "Body mesh or sartor feature model (*.model.json)")
-      ->required()
-      ->check(CLI::ExistingFile);
+      ->required();  // no CLI::ExistingFile: the readers name a missing file or a folder, exit 1
   cmd->add_option("-o,--output", args->output, "Scan to write (PLY); the sidecar gets .json")
       ->required();
   cmd->add_option("--points", args->points, "Approximate body points")->capture_default_str();
