@@ -78,6 +78,27 @@ void check_point_count(const Request& req, std::uint64_t n) {
   }
 }
 
+// Triangles have no count of their own to check against the file's size when a
+// glTF node graph instances one mesh many times (or an index list repeats the
+// same few corners), so they are capped by the vertices read: a closed mesh has
+// two triangles a vertex, and four is plenty for any real one.
+void check_corner_count(const Request& req, std::uint64_t corners, std::uint64_t vertices) {
+  const std::uint64_t triangles = corners / 3;
+  if (triangles > 4 * vertices + 1000) {
+    fail(req, fmt::format("{} triangles over {} vertices: more than 4 a vertex (a malformed or "
+                          "endlessly instanced index list)",
+                          triangles, vertices));
+  }
+}
+
+// Room for `extra` more items. Not reserve(size + extra), which reallocates on
+// every call and turns many small appends (a mesh instanced by many glTF
+// nodes) quadratic.
+template <typename T>
+void reserve_more(std::vector<T>& v, std::size_t extra) {
+  if (v.capacity() - v.size() < extra) v.reserve(std::max(v.size() + extra, 2 * v.capacity()));
+}
+
 // Reports the first non-finite row; binary formats have no line numbers.
 void check_finite(const Request& req, const Points& points, std::string_view what) {
   if (points.allFinite()) return;
@@ -1075,7 +1096,9 @@ void append_draco(const Request& req, const draco::PointCloud& pc, const draco::
     }
   }
   if (mesh == nullptr || !req.want_faces) return;
-  triangles.reserve(triangles.size() + 3 * static_cast<std::size_t>(mesh->num_faces()));
+  check_corner_count(req, triangles.size() + 3 * static_cast<std::uint64_t>(mesh->num_faces()),
+                     xyz.size() / 3);
+  reserve_more(triangles, 3 * static_cast<std::size_t>(mesh->num_faces()));
   for (std::uint32_t f = 0; f < mesh->num_faces(); ++f) {
     for (const draco::PointIndex& p : mesh->face(draco::FaceIndex(f))) {
       if (p.value() >= pc.num_points() || pos->mapped_index(p).value() >= n) {
@@ -1243,7 +1266,8 @@ class GlbReader {
   // ---- scene graph
   void visit_node(std::size_t index, const Eigen::Matrix4d& parent, int depth) {
     // A DAG of nodes can multiply visits, and a cycle would never end.
-    if (depth > 64 || ++visits_ > 100000) bad("node hierarchy too deep or cyclic");
+    if (depth > 64) bad("node hierarchy too deep or cyclic");
+    if (++visits_ > kMaxVisits) bad(kTooManyVisits);
     const json& node = root_object("nodes", index, "node");
     Eigen::Matrix4d local = Eigen::Matrix4d::Identity();
     if (const auto m = numbers(node, "matrix", 16)) {
@@ -1271,6 +1295,9 @@ class GlbReader {
     const json* primitives = array_member(mesh, "primitives");
     if (primitives == nullptr) return;
     for (const json& prim : *primitives) {
+      // Primitives count against the same budget as nodes: a node graph that
+      // multiplies a mesh of many primitives must end too.
+      if (++visits_ > kMaxVisits) bad(kTooManyVisits);
       const std::size_t first = xyz_.size() / 3;
       read_primitive(prim);
       for (std::size_t i = first; i < xyz_.size() / 3; ++i) {
@@ -1300,6 +1327,8 @@ class GlbReader {
       read_indices(*indices, first, count);
     } else {
       if (count % 3 != 0) bad("unindexed triangles with a vertex count not divisible by 3");
+      check_corner_count(req_, triangles_.size() + static_cast<std::uint64_t>(count),
+                         xyz_.size() / 3);
       for (std::size_t i = 0; i < count; ++i) triangles_.push_back(static_cast<int>(first + i));
     }
   }
@@ -1401,7 +1430,9 @@ class GlbReader {
     if (a.count % 3 != 0)
       bad(fmt::format("index accessor {}: count {} is not a multiple of 3", index, a.count));
     constexpr bool kSwap = std::endian::native != std::endian::little;
-    triangles_.reserve(triangles_.size() + a.count);
+    check_corner_count(req_, triangles_.size() + static_cast<std::uint64_t>(a.count),
+                       xyz_.size() / 3);
+    reserve_more(triangles_, a.count);
     for (std::size_t i = 0; i < a.count; ++i) {
       const char* p = a.bytes.data() + i * a.stride;
       const std::size_t v = size == 1   ? load<std::uint8_t, kSwap>(p)
@@ -1420,6 +1451,9 @@ class GlbReader {
   bool has_bin_ = false;
   std::vector<double> xyz_;
   std::vector<int> triangles_;
+  static constexpr int kMaxVisits = 100000;  // node and primitive visits
+  static constexpr const char* kTooManyVisits =
+      "node hierarchy instances its meshes too often (over 100000 node and primitive visits)";
   int visits_ = 0;
 };
 

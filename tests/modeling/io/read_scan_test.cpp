@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <chrono>
 #include <cstdint>
 #include <cstring>
 #include <fstream>
@@ -630,6 +631,81 @@ TEST(ReadScan, reads_the_shared_makehuman_scan) {
   EXPECT_NEAR(scan.points.col(2).minCoeff(), 0.0, 30.0);
   EXPECT_GT(scan.points.col(2).maxCoeff(), 1550.0);
   EXPECT_LT(scan.points.col(2).maxCoeff(), 1800.0);
+}
+
+// ---- regressions found by fuzzing and hand probing (tests/fuzz) ----------------
+
+// A glTF binary with one float POSITION accessor over `vertices` (a corner of a
+// unit triangle each), an optional uint8 index accessor, and `nodes_json` as its
+// node list (node 0 is the scene's root).
+std::string small_glb(int vertices, const std::vector<std::uint8_t>& indices,
+                      const std::string& nodes_json) {
+  std::string bin;
+  for (int v = 0; v < vertices; ++v)
+    for (int a = 0; a < 3; ++a) {
+      const float f = (v % 3 == a) ? 1.0f : 0.0f;
+      char b[4];
+      std::memcpy(b, &f, 4);
+      bin.append(b, 4);
+    }
+  const std::size_t index_offset = bin.size();
+  bin.append(indices.begin(), indices.end());
+  while (bin.size() % 4) bin.push_back('\0');
+  std::string prim = R"({"attributes":{"POSITION":0})";
+  std::string accessors = fmt::format(
+      R"({{"bufferView":0,"componentType":5126,"count":{},"type":"VEC3"}})", vertices);
+  std::string views = fmt::format(R"({{"buffer":0,"byteLength":{}}})", index_offset);
+  if (!indices.empty()) {
+    prim += R"(,"indices":1)";
+    accessors += fmt::format(R"(,{{"bufferView":1,"componentType":5121,"count":{},"type":"SCALAR"}})",
+                             indices.size());
+    views += fmt::format(R"(,{{"buffer":0,"byteOffset":{},"byteLength":{}}})", index_offset,
+                         indices.size());
+  }
+  std::string json = fmt::format(
+      R"({{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":{},)"
+      R"("meshes":[{{"primitives":[{}}}]}}],"buffers":[{{"byteLength":{}}}],)"
+      R"("bufferViews":[{}],"accessors":[{}]}})",
+      nodes_json, prim, bin.size(), views, accessors);
+  while (json.size() % 4) json.push_back(' ');
+  auto u32 = [](std::uint32_t u) { return std::string(reinterpret_cast<const char*>(&u), 4); };
+  return "glTF" + u32(2) + u32(static_cast<std::uint32_t>(28 + json.size() + bin.size())) +
+         u32(static_cast<std::uint32_t>(json.size())) + "JSON" + json +
+         u32(static_cast<std::uint32_t>(bin.size())) + std::string("BIN\0", 4) + bin;
+}
+
+TEST(ReadScan, glb_node_graph_that_multiplies_a_mesh_is_refused_without_hanging) {
+  // Each node lists the next four times: 4^30 paths through 32 nodes. The reader
+  // used to grow its triangle list by exactly one instance per visit, copying it
+  // every time: a 3 KB file kept it busy for hours.
+  std::string nodes = "[";
+  for (int i = 0; i < 31; ++i)
+    nodes += fmt::format(R"({{"mesh":0,"children":[{0},{0},{0},{0}]}},)", i + 1);
+  nodes += R"({"mesh":0}])";
+  const fs::path dir = test::scratch_dir();
+  write_file(dir / "dag.glb", small_glb(3, {0, 1, 2}, nodes));
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_TRUE(throws_with<IoError>([&] { read_mesh(dir / "dag.glb"); },
+                                   {"dag.glb", "instances its meshes too often"}));
+  EXPECT_TRUE(throws_with<IoError>([&] { read_scan(dir / "dag.glb"); }, {"dag.glb", "too often"}));
+  // A guard against the hang coming back, not a speed figure: it now takes
+  // about 50 ms; it took hours.
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 20.0);
+}
+
+TEST(ReadScan, glb_index_list_far_longer_than_its_vertices_is_refused) {
+  // 30,000 triangles over 3 vertices: with instancing this multiplied into
+  // gigabytes of indices before any limit was reached.
+  std::vector<std::uint8_t> idx;
+  for (int t = 0; t < 30000; ++t) idx.insert(idx.end(), {0, 1, 2});
+  const fs::path dir = test::scratch_dir();
+  write_file(dir / "many.glb", small_glb(3, idx, R"([{"mesh":0}])"));
+  EXPECT_TRUE(throws_with<IoError>([&] { read_mesh(dir / "many.glb"); },
+                                   {"many.glb", "30000 triangles over 3 vertices"}));
+  // The same list at a sane length still reads.
+  idx.resize(3 * 10);
+  write_file(dir / "ten.glb", small_glb(3, idx, R"([{"mesh":0}])"));
+  EXPECT_EQ(read_mesh(dir / "ten.glb").faces.rows(), 10);
 }
 
 }  // namespace
