@@ -1,14 +1,22 @@
 #!/usr/bin/env bash
-# Build sartor with its tests (scripts/setup.sh) and run every test with CTest.
+# Build sartor with its tests (scripts/setup.sh) and run them, in up to three
+# stages:
+#   normal  the Release build in ./build, every test (ctest)
+#   asan    the AddressSanitizer + UBSan build in ./build-asan, every test but
+#           those labelled "slow" (see tests/CMakeLists.txt) and the install test;
+#           any sanitizer report fails the test it happens in
+#   fuzz    scripts/fuzz.sh: every libFuzzer target for 30 s (SARTOR_FUZZ_SECONDS)
 #
-# Usage: bash scripts/test.sh [setup.sh options] [-- extra ctest arguments]
-#   bash scripts/test.sh                       # everything, in ./build
-#   bash scripts/test.sh --sanitize            # the ASan/UBSan build in build-asan
-#   bash scripts/test.sh -- -LE install        # skip the install/consumer test
-#   bash scripts/test.sh -- -R Catalogue       # only tests matching a regex
+# Usage: bash scripts/test.sh [--stages LIST] [setup.sh options] [-- extra ctest arguments]
+#   bash scripts/test.sh                       # all three stages (what CI runs)
+#   bash scripts/test.sh --stages normal       # only the normal suite
+#   bash scripts/test.sh --sanitize            # only the ASan/UBSan stage
+#   bash scripts/test.sh --stages normal -- -LE install   # skip the install test
+#   bash scripts/test.sh --stages normal -- -R Catalogue  # tests matching a regex
 #
-# Exits with ctest's status; ctest prints its closing summary line
-# ("100% tests passed, 0 tests failed out of N") either way.
+# Extra ctest arguments go to the ctest stages. Exits non-zero when any stage
+# fails (the later stages still run); ctest prints its closing summary line
+# ("100% tests passed, 0 tests failed out of N") for each ctest stage.
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -16,18 +24,64 @@ cd "$ROOT"
 
 setup_args=()
 ctest_args=()
-build_dir="${SARTOR_BUILD_DIR:-build}"
+stages="normal,asan,fuzz"
+build_dir="${SARTOR_BUILD_DIR:-}"
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --) shift; ctest_args=("$@"); break ;;
     --no-tests) echo "test.sh: --no-tests makes no sense here" >&2; exit 2 ;;
-    --sanitize) setup_args+=("$1"); [[ -n "${SARTOR_BUILD_DIR:-}" ]] || build_dir=build-asan ;;
-    --build-dir) setup_args+=("$1" "${2:?--build-dir needs a folder}"); build_dir="$2"; shift ;;
-    --build-dir=*) setup_args+=("$1"); build_dir="${1#--build-dir=}" ;;
+    --stages) shift; stages="${1:?--stages needs a list: normal,asan,fuzz}" ;;
+    --stages=*) stages="${1#--stages=}" ;;
+    --sanitize) stages=asan ;;
+    --build-dir) build_dir="${2:?--build-dir needs a folder}"; shift ;;
+    --build-dir=*) build_dir="${1#--build-dir=}" ;;
     *) setup_args+=("$1") ;;
   esac
   shift
 done
+IFS=, read -r -a stage_list <<<"$stages"
+for s in "${stage_list[@]}"; do
+  case "$s" in normal|asan|fuzz) ;; *) echo "test.sh: unknown stage '$s'" >&2; exit 2 ;; esac
+done
 
-bash scripts/setup.sh --tests --build-dir "$build_dir" "${setup_args[@]}"
-exec ctest --test-dir "$build_dir" --output-on-failure -j"$(nproc)" "${ctest_args[@]}"
+# The viewer test needs a real browser (and python3 to read its screenshot); it
+# skips without them, so this is best effort and only for tests.
+if ! command -v chromium >/dev/null 2>&1; then
+  sudo_cmd=()
+  [[ "$(id -u)" -eq 0 ]] || sudo_cmd=(sudo)
+  if [[ "$(id -u)" -eq 0 ]] || command -v sudo >/dev/null 2>&1; then
+    echo "test.sh: installing chromium for the viewer test"
+    export DEBIAN_FRONTEND=noninteractive
+    { "${sudo_cmd[@]}" apt-get update -q && \
+      "${sudo_cmd[@]}" apt-get install -y -q --no-install-recommends chromium python3; } ||
+      echo "test.sh: could not install chromium; the browser test will skip" >&2
+  fi
+fi
+
+status=0
+stage_time() { echo "test.sh: stage $1 took $(( $(date +%s) - $2 )) s"; }
+for s in "${stage_list[@]}"; do
+  t0=$(date +%s)
+  case "$s" in
+    normal)
+      dir="${build_dir:-build}"
+      bash scripts/setup.sh --tests --build-dir "$dir" "${setup_args[@]}"
+      ctest --test-dir "$dir" --output-on-failure -j"$(nproc)" "${ctest_args[@]}" || status=1
+      ;;
+    asan)
+      dir="${build_dir:-build-asan}"
+      bash scripts/setup.sh --tests --sanitize --build-dir "$dir" "${setup_args[@]}"
+      # halt_on_error: a UBSan report ends the test as a failure instead of a
+      # line in its log. Leak checking stays on.
+      ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_string_checks=1}" \
+      UBSAN_OPTIONS="${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}" \
+        ctest --test-dir "$dir" --output-on-failure -j"$(nproc)" -LE 'slow|install' \
+        "${ctest_args[@]}" || status=1
+      ;;
+    fuzz)
+      bash scripts/fuzz.sh || status=1
+      ;;
+  esac
+  stage_time "$s" "$t0"
+done
+exit "$status"

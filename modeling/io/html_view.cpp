@@ -128,15 +128,21 @@ json mesh_json(const ViewMesh& m, std::size_t i, const HtmlViewOptions& opts) {
       }
     }
   }
+  // 16-bit indices while they fit (a body has 4,434 vertices): a third off the page.
+  const bool short_indices = v.rows() <= 65536;
   std::string idx;
-  idx.reserve(static_cast<std::size_t>(m.mesh.faces.size()) * 4);
+  idx.reserve(static_cast<std::size_t>(m.mesh.faces.size()) * (short_indices ? 2 : 4));
   for (Eigen::Index f = 0; f < m.mesh.faces.rows(); ++f)
-    for (int c = 0; c < 3; ++c) append_le(idx, static_cast<std::uint32_t>(m.mesh.faces(f, c)));
+    for (int c = 0; c < 3; ++c) {
+      if (short_indices) append_le(idx, static_cast<std::uint16_t>(m.mesh.faces(f, c)));
+      else append_le(idx, static_cast<std::uint32_t>(m.mesh.faces(f, c)));
+    }
   const auto& rgb = kPalette[i % kPalette.size()];
   return json{{"name", m.name},
               {"vertices", v.rows()},
               {"triangles", m.mesh.faces.rows()},
               {"encoding", quantise ? "u16" : "f32"},
+              {"index_encoding", short_indices ? "u16" : "u32"},
               {"lo", {lo[0], lo[1], lo[2]}},
               {"hi", {hi[0], hi[1], hi[2]}},
               {"colour", {rgb[0] / 255.0, rgb[1] / 255.0, rgb[2] / 255.0}},
@@ -297,7 +303,10 @@ constexpr std::string_view kScript = R"JS(
     for (const m of data.meshes) gap = Math.max(gap, 0.15 * Math.max(m.hi[0] - m.lo[0], m.hi[1] - m.lo[1]));
     for (const m of data.meshes) {
       const p = positionsOf(m);
-      const idx = new Uint32Array(decodeBase64(m.indices).buffer, 0, m.triangles * 3);
+      const short = m.index_encoding === 'u16';
+      const idxBytes = decodeBase64(m.indices).buffer;
+      const idx = short ? new Uint16Array(idxBytes, 0, m.triangles * 3)
+                        : new Uint32Array(idxBytes, 0, m.triangles * 3);
       const n = normalsOf(p, idx);
       const buffer = function (target, array) {
         const b = gl.createBuffer();
@@ -308,6 +317,7 @@ constexpr std::string_view kScript = R"JS(
       meshes.push({
         pos: buffer(gl.ARRAY_BUFFER, p), normal: buffer(gl.ARRAY_BUFFER, n),
         idx: buffer(gl.ELEMENT_ARRAY_BUFFER, idx), count: idx.length, colour: m.colour,
+        type: short ? gl.UNSIGNED_SHORT : gl.UNSIGNED_INT,
         offset: [-(m.lo[0] + m.hi[0]) / 2, cursor - m.lo[1], 0], lo: m.lo, hi: m.hi
       });
       cursor += (m.hi[1] - m.lo[1]) + gap;
@@ -358,7 +368,7 @@ constexpr std::string_view kScript = R"JS(
         gl.enableVertexAttribArray(loc.normal);
         gl.vertexAttribPointer(loc.normal, 3, gl.FLOAT, false, 0, 0);
         gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, m.idx);
-        gl.drawElements(gl.TRIANGLES, m.count, gl.UNSIGNED_INT, 0);
+        gl.drawElements(gl.TRIANGLES, m.count, m.type, 0);
       }
       const err = gl.getError();
       if (err !== gl.NO_ERROR) throw new Error('WebGL error ' + err);

@@ -1,6 +1,7 @@
 #pragma once
 /// \file A self-contained WebGL viewer for triangle meshes, as HTML: the meshes are
-/// embedded in the page (base64), so it works offline and fetches nothing.
+/// embedded in the page (base64 of little-endian float32 positions and uint16
+/// indices, uint32 above 65,536 vertices), so it works offline and fetches nothing.
 ///
 ///     std::vector<ViewMesh> meshes{{"body", read_mesh("body.glb")},
 ///                                  {"dress", read_mesh("dress.obj")}};

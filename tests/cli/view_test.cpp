@@ -81,7 +81,8 @@ TEST(HtmlView, page_embeds_float_positions_and_indices_and_fetches_nothing) {
   const std::string pos = decode_base64(m["positions"]);
   const std::string idx = decode_base64(m["indices"]);
   ASSERT_EQ(pos.size(), 8u * 3 * 4);
-  ASSERT_EQ(idx.size(), 12u * 3 * 4);
+  EXPECT_EQ(m["index_encoding"], "u16");
+  ASSERT_EQ(idx.size(), 12u * 3 * 2);
   for (int v = 0; v < 8; ++v)
     for (int a = 0; a < 3; ++a) {
       float f;
@@ -90,9 +91,9 @@ TEST(HtmlView, page_embeds_float_positions_and_indices_and_fetches_nothing) {
     }
   for (int t = 0; t < 12; ++t)
     for (int c = 0; c < 3; ++c) {
-      std::uint32_t u;
-      std::memcpy(&u, idx.data() + 4 * (3 * t + c), 4);
-      EXPECT_EQ(u, static_cast<std::uint32_t>(box.faces(t, c)));
+      std::uint16_t u;
+      std::memcpy(&u, idx.data() + 2 * (3 * t + c), 2);
+      EXPECT_EQ(u, static_cast<std::uint16_t>(box.faces(t, c)));
     }
 }
 
@@ -114,6 +115,21 @@ TEST(HtmlView, large_meshes_are_quantised_to_16_bits_within_half_a_step) {
     }
   EXPECT_LE(worst, 500.0 / 65535 / 2 + 1e-9);
   EXPECT_GT(worst, 0.0) << "positions came back exact: not quantised";
+}
+
+TEST(HtmlView, meshes_over_65536_vertices_get_32_bit_indices) {
+  TriMesh big;
+  big.vertices.setZero(70000, 3);
+  big.vertices.col(0).setLinSpaced(0, 1000);
+  big.faces.resize(2, 3);
+  big.faces << 0, 1, 69999, 69998, 2, 3;
+  const json m = embedded_data(html_view_page({{"big", big}}))["meshes"][0];
+  EXPECT_EQ(m["index_encoding"], "u32");
+  const std::string idx = decode_base64(m["indices"]);
+  ASSERT_EQ(idx.size(), 2u * 3 * 4);
+  std::uint32_t u;
+  std::memcpy(&u, idx.data() + 8, 4);
+  EXPECT_EQ(u, 69999u);
 }
 
 TEST(HtmlView, names_are_escaped_in_the_legend_and_the_data) {
