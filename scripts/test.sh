@@ -3,8 +3,9 @@
 # stages:
 #   normal  the Release build in ./build, every test (ctest)
 #   asan    the AddressSanitizer + UBSan build in ./build-asan, every test but
-#           those labelled "slow" (see tests/CMakeLists.txt) and the install test;
-#           any sanitizer report fails the test it happens in
+#           those labelled "slow" (none is yet: label an accuracy-style test so
+#           when it takes too long under the sanitizers); any sanitizer report
+#           fails the test it happens in
 #   fuzz    scripts/fuzz.sh: every libFuzzer target for 30 s (SARTOR_FUZZ_SECONDS)
 #
 # Usage: bash scripts/test.sh [--stages LIST] [setup.sh options] [-- extra ctest arguments]
@@ -75,7 +76,7 @@ for s in "${stage_list[@]}"; do
       # line in its log. Leak checking stays on.
       ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_string_checks=1}" \
       UBSAN_OPTIONS="${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}" \
-        ctest --test-dir "$dir" --output-on-failure -j"$(nproc)" -LE 'slow|install' \
+        ctest --test-dir "$dir" --output-on-failure -j"$(nproc)" -LE slow \
         "${ctest_args[@]}" || status=1
       ;;
     fuzz)
