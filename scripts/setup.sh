@@ -9,7 +9,8 @@
 #   --no-tests    build only the libraries and the sartor program (the
 #                 benchmarks live under tests/ and are skipped too)
 #   --sanitize    build into build-asan (not ./build) with -DSARTOR_SANITIZE=ON
-#                 (AddressSanitizer + UBSan, RelWithDebInfo for usable traces)
+#                 (AddressSanitizer + UBSan, RelWithDebInfo for usable traces;
+#                 no benchmarks: timings under the sanitizers mean nothing)
 #   --build-dir   build folder (default: build, or build-asan with --sanitize;
 #                 also settable through SARTOR_BUILD_DIR)
 #
@@ -83,6 +84,7 @@ jobs="$(nproc)"
 cmake -S . -B "$build_dir" -G Ninja \
   -DCMAKE_BUILD_TYPE="$build_type" \
   -DSARTOR_BUILD_TESTS="$tests" \
-  -DSARTOR_SANITIZE="$sanitize" >/dev/null
+  -DSARTOR_SANITIZE="$sanitize" \
+  -DSARTOR_BUILD_BENCHMARKS="$([[ "$sanitize" == ON ]] && echo OFF || echo ON)" >/dev/null
 cmake --build "$build_dir" -j"$jobs"
 echo "setup.sh: built $build_dir ($build_type, tests $tests, sanitize $sanitize)"
