@@ -3,9 +3,12 @@
 # bounded time from the committed seed corpus. Fails on any crash, sanitizer
 # report (ASan, UBSan, LeakSanitizer), timeout or out-of-memory.
 #
-# Usage: bash scripts/fuzz.sh [--time SECONDS] [--build-dir DIR] [TARGET...]
+# Usage: bash scripts/fuzz.sh [--time SECONDS] [--build-dir DIR] [--no-build] [TARGET...]
 #   --time        seconds per target (default 30, or SARTOR_FUZZ_SECONDS)
 #   --build-dir   clang build folder (default build-fuzz)
+#   --no-build    run the targets already built there
+#   (SARTOR_FUZZ_WITH_TESTS=ON also configures the test suites in that folder,
+#   to build them with clang's ASan + UBSan too)
 #   TARGET        fuzz_ply fuzz_obj fuzz_stl fuzz_xyz fuzz_csv fuzz_drc fuzz_glb
 #                 fuzz_measurements fuzz_model (default: all)
 #
@@ -20,6 +23,7 @@ cd "$ROOT"
 
 seconds="${SARTOR_FUZZ_SECONDS:-30}"
 build_dir=build-fuzz
+build=1
 targets=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -27,7 +31,8 @@ while [[ $# -gt 0 ]]; do
     --time=*) seconds="${1#--time=}" ;;
     --build-dir) shift; build_dir="${1:?--build-dir needs a folder}" ;;
     --build-dir=*) build_dir="${1#--build-dir=}" ;;
-    -h|--help) sed -n '2,17p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --no-build) build=0 ;;
+    -h|--help) sed -n '2,18p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
     -*) echo "fuzz.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
     *) targets+=("$1") ;;
   esac
@@ -37,6 +42,7 @@ all=(fuzz_ply fuzz_obj fuzz_stl fuzz_xyz fuzz_csv fuzz_drc fuzz_glb fuzz_measure
 [[ ${#targets[@]} -gt 0 ]] || targets=("${all[@]}")
 
 # ---- the compiler ----------------------------------------------------------
+if [[ "$build" == 1 ]]; then
 need=()
 command -v clang++-14 >/dev/null 2>&1 || need+=(clang-14)
 ls /usr/lib/llvm-14/lib/clang/*/lib/linux/libclang_rt.fuzzer-x86_64.a >/dev/null 2>&1 ||
@@ -54,9 +60,11 @@ fi
 launcher=()
 command -v ccache >/dev/null 2>&1 && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
 cmake -S . -B "$build_dir" -G Ninja -DCMAKE_CXX_COMPILER=clang++-14 \
-  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSARTOR_BUILD_TESTS=OFF -DSARTOR_BUILD_FUZZERS=ON \
+  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSARTOR_BUILD_FUZZERS=ON \
+  -DSARTOR_BUILD_TESTS="${SARTOR_FUZZ_WITH_TESTS:-OFF}" -DSARTOR_BUILD_BENCHMARKS=OFF \
   "${launcher[@]}" >/dev/null
 cmake --build "$build_dir" -j"${SARTOR_JOBS:-$(nproc)}" --target "${targets[@]}"
+fi
 
 # ---- run -------------------------------------------------------------------
 # The scratch files each input is written to live in memory where possible.

@@ -7,6 +7,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cerrno>
 #include <charconv>
@@ -1088,12 +1089,29 @@ void append_draco(const Request& req, const draco::PointCloud& pc, const draco::
   const std::size_t n = pos->size();
   const std::size_t first = xyz.size() / 3;
   check_point_count(req, first + n);
+  // Float positions only, read as they are. ConvertValue would take any data
+  // type, bool included, whose bytes from the file need not be 0 or 1 (undefined
+  // behaviour; found by fuzz_drc). Draco's own encoder always decodes to float.
+  const draco::DataType type = pos->data_type();
+  if (type != draco::DT_FLOAT32 && type != draco::DT_FLOAT64) {
+    fail(req, fmt::format("Draco POSITION has data type {} (only float positions are read)",
+                          static_cast<int>(type)));
+  }
   xyz.resize(3 * (first + n));
   for (std::size_t i = 0; i < n; ++i) {
-    if (!pos->ConvertValue<double>(draco::AttributeValueIndex(static_cast<std::uint32_t>(i)), 3,
-                                   &xyz[3 * (first + i)])) {
-      fail(req, "Draco POSITION values cannot be read as numbers");
+    const draco::AttributeValueIndex avi(static_cast<std::uint32_t>(i));
+    double* out = &xyz[3 * (first + i)];
+    bool ok = false;
+    if (type == draco::DT_FLOAT32) {
+      std::array<float, 3> v;
+      ok = pos->GetValue<float, 3>(avi, &v);
+      if (ok) std::copy(v.begin(), v.end(), out);
+    } else {
+      std::array<double, 3> v;
+      ok = pos->GetValue<double, 3>(avi, &v);
+      if (ok) std::copy(v.begin(), v.end(), out);
     }
+    if (!ok) fail(req, "Draco POSITION values run past the end of their data");
   }
   if (mesh == nullptr || !req.want_faces) return;
   check_corner_count(req, triangles.size() + 3 * static_cast<std::uint64_t>(mesh->num_faces()),

@@ -472,7 +472,11 @@ TEST(ReadMesh, reads_plain_glb_with_strides_and_node_transforms) {
 TEST(ReadMesh, damaged_glb_structure_is_an_io_error) {
   if constexpr (std::endian::native != std::endian::little) GTEST_SKIP() << "fixture is LE";
   const auto dir = test::scratch_dir();
-  const auto [json, bin] = plain_tetrahedron(R"([{"mesh":0}])", "[0]");
+  // Not a structured binding: clang 14 (the fuzz and sanitizer build) cannot
+  // capture one in a lambda.
+  const auto tetrahedron = plain_tetrahedron(R"([{"mesh":0}])", "[0]");
+  const auto& json = tetrahedron.first;
+  const auto& bin = tetrahedron.second;
   const auto damaged = [&](std::string_view from, std::string_view to) {
     std::string s = json;
     const std::size_t at = s.find(from);

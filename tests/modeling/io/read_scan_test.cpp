@@ -486,6 +486,34 @@ TEST(ReadScan, reads_draco_point_clouds) {
   EXPECT_LE((scan.points - cloud).cwiseAbs().maxCoeff(), 0.5 * range / ((1 << 16) - 1) + 1e-3);
 }
 
+TEST(ReadScan, draco_positions_that_are_not_float_are_refused) {
+  // Found by fuzz_drc: a POSITION attribute of type bool whose bytes were not 0
+  // or 1 went through Draco's ConvertValue, loading them as bool (undefined
+  // behaviour); integer positions were read without their normalisation. Only
+  // float positions (all Draco's encoder writes) are read now.
+  const auto dir = test::scratch_dir();
+  for (const auto type : {draco::DT_BOOL, draco::DT_INT16}) {
+    SCOPED_TRACE(static_cast<int>(type));
+    draco::PointCloud pc;
+    pc.set_num_points(4);
+    draco::GeometryAttribute ga;
+    const int size = type == draco::DT_BOOL ? 1 : 2;
+    ga.Init(draco::GeometryAttribute::POSITION, nullptr, 3, type, false, 3 * size, 0);
+    draco::PointAttribute* attr = pc.attribute(pc.AddAttribute(ga, true, pc.num_points()));
+    for (std::uint32_t i = 0; i < 4; ++i) {
+      const std::uint8_t raw[6] = {3, 0, 1, 0, 2, 0};  // 3 is no bool
+      attr->SetAttributeValue(draco::AttributeValueIndex(i), raw);
+    }
+    draco::Encoder encoder;
+    encoder.SetEncodingMethod(draco::POINT_CLOUD_SEQUENTIAL_ENCODING);
+    draco::EncoderBuffer buffer;
+    ASSERT_TRUE(encoder.EncodePointCloudToBuffer(pc, &buffer).ok());
+    write_file(dir / "typed.drc", std::string_view(buffer.data(), buffer.size()));
+    EXPECT_TRUE(throws_with<IoError>([&] { read_scan(dir / "typed.drc"); },
+                                     {"typed.drc", "only float positions are read"}));
+  }
+}
+
 // ---- write_points_ply ------------------------------------------------------
 
 TEST(WritePointsPly, round_trips_through_read_scan_at_float_precision) {
