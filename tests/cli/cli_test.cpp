@@ -109,7 +109,10 @@ TEST_F(Cli, catalogue_json_lists_the_catalogue) {
 
   const RunResult girths = sartor("catalogue --json --kind girth");
   ASSERT_EQ(girths.code, 0);
-  for (const auto& m : json::parse(girths.out)["measurements"]) EXPECT_EQ(m["kind"], "girth");
+  // The document is named: a range-for over a member of a temporary reads freed
+  // memory (AddressSanitizer: heap-use-after-free).
+  const json girth_doc = json::parse(girths.out);
+  for (const auto& m : girth_doc["measurements"]) EXPECT_EQ(m["kind"], "girth");
 
   const RunResult table = sartor("catalogue");
   ASSERT_EQ(table.code, 0);
@@ -162,7 +165,8 @@ TEST_F(Cli, synth_is_deterministic_whatever_the_thread_count) {
   const fs::path other = *dir_ / "bodies-1job";
   const RunResult r = sartor("synth --count 2 --seed 11 --sex both --no-scan --jobs 1 --out " + quote(other));
   ASSERT_EQ(r.code, 0) << r.err;
-  for (const auto& b : json::parse(synth_->out)["bodies"]) {
+  const json summary = json::parse(synth_->out);  // named: see catalogue_json_lists_the_catalogue
+  for (const auto& b : summary["bodies"]) {
     const std::string id = b["id"];
     EXPECT_EQ(slurp(other / (id + ".model.json")), slurp(bodies() / (id + ".model.json"))) << id;
     EXPECT_EQ(slurp(other / (id + ".json")), slurp(bodies() / (id + ".json"))) << id;
