@@ -1127,8 +1127,30 @@ void append_draco(const Request& req, const draco::PointCloud& pc, const draco::
   }
 }
 
+// Draco's decoder sizes its arrays from the point count in the header before it
+// reads any point, so a 54-byte file claiming two billion points made it
+// allocate 8.5 GB (found by fuzz_xyz and fuzz_drc). For point clouds without
+// metadata the count is the int32 right after the 11-byte header; check it
+// against max_points and the file's size (no encoding packs 64 points a byte).
+void check_draco_point_cloud_header(const Request& req, std::string_view data) {
+  constexpr std::size_t kHeader = 11;  // "DRACO", version, type, method, flags
+  if (data.size() < kHeader + 4 || data[7] != 0) return;  // not a point cloud
+  const auto flags = static_cast<std::uint16_t>(static_cast<unsigned char>(data[9]) |
+                                                (static_cast<unsigned char>(data[10]) << 8));
+  if (flags & 0x8000) return;  // metadata comes first; Draco checks that part
+  const std::int32_t n = load<std::int32_t, std::endian::native != std::endian::little>(
+      data.data() + kHeader);
+  if (n < 0) fail(req, fmt::format("malformed Draco header: {} points", n));
+  check_point_count(req, static_cast<std::uint64_t>(n));
+  if (static_cast<std::uint64_t>(n) > 64 * static_cast<std::uint64_t>(data.size()) + 1000) {
+    fail(req, fmt::format("truncated: Draco header declares {} points but the file has {} bytes", n,
+                          data.size()));
+  }
+}
+
 void read_draco(const Request& req, std::string_view data, Geometry& geom) {
   geom.format = "drc";
+  check_draco_point_cloud_header(req, data);
   draco::DecoderBuffer buffer;
   buffer.Init(data.data(), data.size());
   auto type = draco::Decoder::GetEncodedGeometryType(&buffer);

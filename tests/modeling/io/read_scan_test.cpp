@@ -514,6 +514,27 @@ TEST(ReadScan, draco_positions_that_are_not_float_are_refused) {
   }
 }
 
+TEST(ReadScan, draco_point_cloud_header_claiming_billions_of_points_is_refused_before_decoding) {
+  // Found by fuzz_xyz (54 bytes, 2,147,205,998 points: Draco allocated 8.5 GB)
+  // and fuzz_drc (a KD-tree cloud claiming 17 million points in 281 bytes).
+  const auto dir = test::scratch_dir();
+  std::string header("DRACO\x02\x02\x00\x00\x00\x00", 11);  // point cloud, sequential
+  const auto with_count = [&](std::int32_t n) {
+    std::string s = header;
+    s.append(reinterpret_cast<const char*>(&n), 4);
+    return s + std::string(40, '\x01');
+  };
+  write_file(dir / "billions.drc", with_count(2'147'205'998));
+  EXPECT_TRUE(throws_with<InvalidInputError>([&] { read_scan(dir / "billions.drc"); },
+                                             {"billions.drc", "max_points"}));
+  write_file(dir / "millions.drc", with_count(17'106'755));
+  EXPECT_TRUE(throws_with<IoError>([&] { read_scan(dir / "millions.drc"); },
+                                   {"millions.drc", "declares 17106755 points", "55 bytes"}));
+  write_file(dir / "negative.drc", with_count(-5));
+  EXPECT_TRUE(throws_with<IoError>([&] { read_scan(dir / "negative.drc"); },
+                                   {"negative.drc", "-5 points"}));
+}
+
 // ---- write_points_ply ------------------------------------------------------
 
 TEST(WritePointsPly, round_trips_through_read_scan_at_float_precision) {
