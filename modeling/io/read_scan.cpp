@@ -1129,15 +1129,18 @@ void append_draco(const Request& req, const draco::PointCloud& pc, const draco::
 
 // Draco's decoder sizes its arrays from the point count in the header before it
 // reads any point, so a 54-byte file claiming two billion points made it
-// allocate 8.5 GB (found by fuzz_xyz and fuzz_drc). For point clouds without
-// metadata the count is the int32 right after the 11-byte header; check it
-// against max_points and the file's size (no encoding packs 64 points a byte).
+// allocate 8.5 GB (found by fuzz_xyz and fuzz_drc). For point clouds the count
+// is the int32 right after the 11-byte header; check it against max_points and
+// the file's size (no encoding packs 64 points a byte).
 void check_draco_point_cloud_header(const Request& req, std::string_view data) {
   constexpr std::size_t kHeader = 11;  // "DRACO", version, type, method, flags
   if (data.size() < kHeader + 4 || data[7] != 0) return;  // not a point cloud
   const auto flags = static_cast<std::uint16_t>(static_cast<unsigned char>(data[9]) |
                                                 (static_cast<unsigned char>(data[10]) << 8));
-  if (flags & 0x8000) return;  // metadata comes first; Draco checks that part
+  // With metadata the count sits after a variable-length block that Draco
+  // decodes first; until that block is parsed here too, such point clouds are
+  // refused (sartor never writes them; fuzz_xyz found the same blow-up there).
+  if (flags & 0x8000) fail(req, "Draco point clouds with metadata are not read");
   const std::int32_t n = load<std::int32_t, std::endian::native != std::endian::little>(
       data.data() + kHeader);
   if (n < 0) fail(req, fmt::format("malformed Draco header: {} points", n));

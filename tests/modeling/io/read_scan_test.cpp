@@ -530,6 +530,11 @@ TEST(ReadScan, draco_point_cloud_header_claiming_billions_of_points_is_refused_b
   write_file(dir / "millions.drc", with_count(17'106'755));
   EXPECT_TRUE(throws_with<IoError>([&] { read_scan(dir / "millions.drc"); },
                                    {"millions.drc", "declares 17106755 points", "55 bytes"}));
+  header[10] = '\x80';  // the metadata flag
+  write_file(dir / "metadata.drc", with_count(1000));
+  EXPECT_TRUE(throws_with<IoError>([&] { read_scan(dir / "metadata.drc"); },
+                                   {"metadata.drc", "with metadata are not read"}));
+  header[10] = '\x00';
   write_file(dir / "negative.drc", with_count(-5));
   EXPECT_TRUE(throws_with<IoError>([&] { read_scan(dir / "negative.drc"); },
                                    {"negative.drc", "-5 points"}));
