@@ -12,6 +12,7 @@ endif()
 option(SARTOR_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(SARTOR_BUILD_BENCHMARKS "Build the benchmark programs" ON)
 option(SARTOR_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SARTOR_BUILD_FUZZERS "Build the libFuzzer targets in tests/fuzz (clang; own build folder)" OFF)
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -29,6 +30,16 @@ find_package(Threads REQUIRED)
 set(SARTOR_WARNINGS -Wall -Wextra -Wpedantic)
 if(SARTOR_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(SARTOR_BUILD_FUZZERS)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "SARTOR_BUILD_FUZZERS needs clang: -DCMAKE_CXX_COMPILER=clang++-14")
+  endif()
+  # Every library is instrumented for coverage and checked by ASan + UBSan; a
+  # UBSan report aborts, so the fuzzer counts it as a crash.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -70,6 +81,7 @@ add_library(sartor_modeling
   modeling/io/read_scan.cpp
   modeling/io/model_io.cpp
   modeling/io/measurements_io.cpp
+  modeling/io/html_view.cpp
   modeling/body/template_mesh.cpp
   modeling/body/build_mesh.cpp
   modeling/body/measure.cpp
@@ -152,6 +164,7 @@ add_executable(sartor
   cli/cmd_nearest.cpp
   cli/cmd_sql.cpp
   cli/cmd_garment.cpp
+  cli/cmd_view.cpp
 )
 target_compile_options(sartor PRIVATE ${SARTOR_WARNINGS})
 target_compile_definitions(sartor PRIVATE SARTOR_VERSION="${PROJECT_VERSION}")
@@ -186,4 +199,7 @@ endif()
 if(SARTOR_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(SARTOR_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
 endif()

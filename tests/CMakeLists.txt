@@ -60,6 +60,9 @@ sartor_test(garment_test
   modeling/garment/make_garment_test.cpp
   modeling/garment/write_garment_test.cpp
   cli/garment_cli_test.cpp)
+sartor_test(view_test cli/view_test.cpp)
+sartor_test(bad_input_test cli/bad_input_test.cpp)
+target_compile_definitions(view_test PRIVATE SARTOR_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 if(SARTOR_BUILD_BENCHMARKS)
   foreach(b bench_synth bench_scan_prep bench_scan bench_surrogate bench_db bench_garment)

@@ -7,6 +7,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cerrno>
 #include <charconv>
@@ -76,6 +77,27 @@ void check_point_count(const Request& req, std::uint64_t n) {
                                 "(ReadScanOptions::max_points)",
                                 n, req.max_points));
   }
+}
+
+// Triangles have no count of their own to check against the file's size when a
+// glTF node graph instances one mesh many times (or an index list repeats the
+// same few corners), so they are capped by the vertices read: a closed mesh has
+// two triangles a vertex, and four is plenty for any real one.
+void check_corner_count(const Request& req, std::uint64_t corners, std::uint64_t vertices) {
+  const std::uint64_t triangles = corners / 3;
+  if (triangles > 4 * vertices + 1000) {
+    fail(req, fmt::format("{} triangles over {} vertices: more than 4 a vertex (a malformed or "
+                          "endlessly instanced index list)",
+                          triangles, vertices));
+  }
+}
+
+// Room for `extra` more items. Not reserve(size + extra), which reallocates on
+// every call and turns many small appends (a mesh instanced by many glTF
+// nodes) quadratic.
+template <typename T>
+void reserve_more(std::vector<T>& v, std::size_t extra) {
+  if (v.capacity() - v.size() < extra) v.reserve(std::max(v.size() + extra, 2 * v.capacity()));
 }
 
 // Reports the first non-finite row; binary formats have no line numbers.
@@ -1067,15 +1089,34 @@ void append_draco(const Request& req, const draco::PointCloud& pc, const draco::
   const std::size_t n = pos->size();
   const std::size_t first = xyz.size() / 3;
   check_point_count(req, first + n);
+  // Float positions only, read as they are. ConvertValue would take any data
+  // type, bool included, whose bytes from the file need not be 0 or 1 (undefined
+  // behaviour; found by fuzz_drc). Draco's own encoder always decodes to float.
+  const draco::DataType type = pos->data_type();
+  if (type != draco::DT_FLOAT32 && type != draco::DT_FLOAT64) {
+    fail(req, fmt::format("Draco POSITION has data type {} (only float positions are read)",
+                          static_cast<int>(type)));
+  }
   xyz.resize(3 * (first + n));
   for (std::size_t i = 0; i < n; ++i) {
-    if (!pos->ConvertValue<double>(draco::AttributeValueIndex(static_cast<std::uint32_t>(i)), 3,
-                                   &xyz[3 * (first + i)])) {
-      fail(req, "Draco POSITION values cannot be read as numbers");
+    const draco::AttributeValueIndex avi(static_cast<std::uint32_t>(i));
+    double* out = &xyz[3 * (first + i)];
+    bool ok = false;
+    if (type == draco::DT_FLOAT32) {
+      std::array<float, 3> v;
+      ok = pos->GetValue<float, 3>(avi, &v);
+      if (ok) std::copy(v.begin(), v.end(), out);
+    } else {
+      std::array<double, 3> v;
+      ok = pos->GetValue<double, 3>(avi, &v);
+      if (ok) std::copy(v.begin(), v.end(), out);
     }
+    if (!ok) fail(req, "Draco POSITION values run past the end of their data");
   }
   if (mesh == nullptr || !req.want_faces) return;
-  triangles.reserve(triangles.size() + 3 * static_cast<std::size_t>(mesh->num_faces()));
+  check_corner_count(req, triangles.size() + 3 * static_cast<std::uint64_t>(mesh->num_faces()),
+                     xyz.size() / 3);
+  reserve_more(triangles, 3 * static_cast<std::size_t>(mesh->num_faces()));
   for (std::uint32_t f = 0; f < mesh->num_faces(); ++f) {
     for (const draco::PointIndex& p : mesh->face(draco::FaceIndex(f))) {
       if (p.value() >= pc.num_points() || pos->mapped_index(p).value() >= n) {
@@ -1086,8 +1127,33 @@ void append_draco(const Request& req, const draco::PointCloud& pc, const draco::
   }
 }
 
+// Draco's decoder sizes its arrays from the point count in the header before it
+// reads any point, so a 54-byte file claiming two billion points made it
+// allocate 8.5 GB (found by fuzz_xyz and fuzz_drc). For point clouds the count
+// is the int32 right after the 11-byte header; check it against max_points and
+// the file's size (no encoding packs 64 points a byte).
+void check_draco_point_cloud_header(const Request& req, std::string_view data) {
+  constexpr std::size_t kHeader = 11;  // "DRACO", version, type, method, flags
+  if (data.size() < kHeader + 4 || data[7] != 0) return;  // not a point cloud
+  const auto flags = static_cast<std::uint16_t>(static_cast<unsigned char>(data[9]) |
+                                                (static_cast<unsigned char>(data[10]) << 8));
+  // With metadata the count sits after a variable-length block that Draco
+  // decodes first; until that block is parsed here too, such point clouds are
+  // refused (sartor never writes them; fuzz_xyz found the same blow-up there).
+  if (flags & 0x8000) fail(req, "Draco point clouds with metadata are not read");
+  const std::int32_t n = load<std::int32_t, std::endian::native != std::endian::little>(
+      data.data() + kHeader);
+  if (n < 0) fail(req, fmt::format("malformed Draco header: {} points", n));
+  check_point_count(req, static_cast<std::uint64_t>(n));
+  if (static_cast<std::uint64_t>(n) > 64 * static_cast<std::uint64_t>(data.size()) + 1000) {
+    fail(req, fmt::format("truncated: Draco header declares {} points but the file has {} bytes", n,
+                          data.size()));
+  }
+}
+
 void read_draco(const Request& req, std::string_view data, Geometry& geom) {
   geom.format = "drc";
+  check_draco_point_cloud_header(req, data);
   draco::DecoderBuffer buffer;
   buffer.Init(data.data(), data.size());
   auto type = draco::Decoder::GetEncodedGeometryType(&buffer);
@@ -1243,7 +1309,8 @@ class GlbReader {
   // ---- scene graph
   void visit_node(std::size_t index, const Eigen::Matrix4d& parent, int depth) {
     // A DAG of nodes can multiply visits, and a cycle would never end.
-    if (depth > 64 || ++visits_ > 100000) bad("node hierarchy too deep or cyclic");
+    if (depth > 64) bad("node hierarchy too deep or cyclic");
+    if (++visits_ > kMaxVisits) bad(kTooManyVisits);
     const json& node = root_object("nodes", index, "node");
     Eigen::Matrix4d local = Eigen::Matrix4d::Identity();
     if (const auto m = numbers(node, "matrix", 16)) {
@@ -1271,6 +1338,9 @@ class GlbReader {
     const json* primitives = array_member(mesh, "primitives");
     if (primitives == nullptr) return;
     for (const json& prim : *primitives) {
+      // Primitives count against the same budget as nodes: a node graph that
+      // multiplies a mesh of many primitives must end too.
+      if (++visits_ > kMaxVisits) bad(kTooManyVisits);
       const std::size_t first = xyz_.size() / 3;
       read_primitive(prim);
       for (std::size_t i = first; i < xyz_.size() / 3; ++i) {
@@ -1300,6 +1370,8 @@ class GlbReader {
       read_indices(*indices, first, count);
     } else {
       if (count % 3 != 0) bad("unindexed triangles with a vertex count not divisible by 3");
+      check_corner_count(req_, triangles_.size() + static_cast<std::uint64_t>(count),
+                         xyz_.size() / 3);
       for (std::size_t i = 0; i < count; ++i) triangles_.push_back(static_cast<int>(first + i));
     }
   }
@@ -1401,7 +1473,9 @@ class GlbReader {
     if (a.count % 3 != 0)
       bad(fmt::format("index accessor {}: count {} is not a multiple of 3", index, a.count));
     constexpr bool kSwap = std::endian::native != std::endian::little;
-    triangles_.reserve(triangles_.size() + a.count);
+    check_corner_count(req_, triangles_.size() + static_cast<std::uint64_t>(a.count),
+                       xyz_.size() / 3);
+    reserve_more(triangles_, a.count);
     for (std::size_t i = 0; i < a.count; ++i) {
       const char* p = a.bytes.data() + i * a.stride;
       const std::size_t v = size == 1   ? load<std::uint8_t, kSwap>(p)
@@ -1420,6 +1494,9 @@ class GlbReader {
   bool has_bin_ = false;
   std::vector<double> xyz_;
   std::vector<int> triangles_;
+  static constexpr int kMaxVisits = 100000;  // node and primitive visits
+  static constexpr const char* kTooManyVisits =
+      "node hierarchy instances its meshes too often (over 100000 node and primitive visits)";
   int visits_ = 0;
 };
 
