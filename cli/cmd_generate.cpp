@@ -235,7 +235,11 @@ void register_generate(CLI::App& app) {
   cmd->add_option("--measurements", args->measurements,
                   "All measurements of the body to write (.smis, .vit, or .json with intervals)");
   cmd->add_flag("--json", args->json, "Print the result as JSON instead of a table");
-  cmd->callback([args] { run_generate(*args); });
+  cmd->callback([args] {
+    // Where the surrogate comes from is a usage matter (exit code 2).
+    if (args->surrogate.empty() && args->db.empty()) throw CLI::RequiredError("--surrogate FILE or --db FILE");
+    run_generate(*args);
+  });
 }
 
 }  // namespace sartor::cli

@@ -264,7 +264,7 @@ Contour contour_of(Slab q, int B = 96, bool recentre = true, int min_count = 2) 
     q.leftCols(2).rowwise() -= c.centre.transpose();
   }
   // About five points a sector: a sparse scan (or a thin limb) gets fewer, wider ones.
-  B = std::clamp(int(q.rows()) / 5, std::min(B, 16), B);
+  B = std::clamp(int(q.rows()) / 3, std::min(B, 16), B);
   c.polar = polar(q, B, 10, min_count);
   c.ok = fill_holes(c.polar);
   return c;
