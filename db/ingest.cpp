@@ -71,8 +71,19 @@ void write(Database& db, Work&& w, IngestSummary& summary,
         e.subject_id = old->subject_id.value_or(0);
         e.message = fmt::format("already stored as subject {}", e.subject_id);
       } else {
-        e.subject_id = insert_body(db, *w.body);
-        e.mesh_bytes = w.body->mesh.blob.size();
+        try {
+          e.subject_id = insert_body(db, *w.body);
+          e.mesh_bytes = w.body->mesh.blob.size();
+        } catch (const std::exception&) {
+          // Another process (a second ingest on the same database) may have
+          // stored the same scan between the look-up and the insert: that is
+          // a skip, not a failure.
+          auto now = find_scan(db, w.scan.content_hash);
+          if (!now || now->status != "ok") throw;
+          e.status = Status::skipped;
+          e.subject_id = now->subject_id.value_or(0);
+          e.message = fmt::format("stored meanwhile by another process as subject {}", e.subject_id);
+        }
       }
     } catch (const InvalidInputError& err) {
       e.status = Status::failed;
