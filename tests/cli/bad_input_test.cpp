@@ -288,9 +288,14 @@ TEST(BadInput, an_unreadable_file_is_refused_by_name) {
 TEST(BadInput, headers_claiming_20_million_points_are_refused_at_once) {
   const fs::path dir = test::scratch_dir();
   broken_files(dir);
-  // The process's whole peak memory, sanitizer runtime included; honouring any
-  // of these headers would take 240-480 MB.
-  constexpr long kCapKb = 200 * 1024;
+  // Peak memory above what the same command takes to refuse an empty file (the
+  // program's own baseline: under AddressSanitizer its runtime alone holds some
+  // 340 MB); honouring any of these headers would take 240-480 MB more.
+  test::write_file(dir / "empty-baseline.ply", "");
+  const Measured base = run_sartor({"scan-sim", (dir / "empty-baseline.ply").string(), "-o",
+                                    (dir / "scan.ply").string()},
+                                   dir / "err.txt");
+  const long kCapKb = base.max_rss_kb + 100 * 1024;
   for (const char* file : {"huge-header.ply", "huge-header-ascii.ply", "huge-count.stl",
                            "huge-accessor.glb"}) {
     SCOPED_TRACE(file);
