@@ -167,7 +167,10 @@ Polar polar(const Slab& q, int B, double band = 10, int min_count = 2) {
         }
       }
     }
-    p.r[j] = r0;
+    // A surface nearly parallel to the plane gives the fit no slope to stand on:
+    // never beyond the radii the sector holds.
+    const auto [rmin, rmax] = std::minmax_element(in.begin(), in.end(), [](const Sample& x, const Sample& y) { return x.r < y.r; });
+    p.r[j] = std::clamp(r0, rmin->r, rmax->r);
     p.seen[j] = 1;
   }
   return p;
@@ -465,11 +468,23 @@ void Detector::run() {
       if (comps[k].members.size() > comps[0].members.size() / 3 &&
           std::abs(comps[k].centroid.y()) < std::abs(comps[best].centroid.y()))
         best = k;
-    x_pelvis = 0.5 * (comps[best].lo.x() + comps[best].hi.x());
+    // The scanner's blind sides can split the trunk into a front and a back arc:
+    // parts that span the same width belong to it too.
+    Vec2 lo = comps[best].lo, hi = comps[best].hi;
+    for (int k = 0; k < int(comps.size()); ++k) {
+      if (k == best || comps[k].members.size() < comps[best].members.size() / 3) continue;
+      const double overlap = std::min(hi.y(), comps[k].hi.y()) - std::max(lo.y(), comps[k].lo.y());
+      const double narrower = std::min(hi.y() - lo.y(), comps[k].hi.y() - comps[k].lo.y());
+      if (overlap > 0.5 * narrower) lo = lo.cwiseMin(comps[k].lo), hi = hi.cwiseMax(comps[k].hi);
+    }
+    x_pelvis = 0.5 * (lo.x() + hi.x());
     const Plane pl = plane_with(Vec3(x_pelvis, 0, 0.56 * H), Vec3::UnitY(), Vec3::UnitX());
-    const Slab sq = slab(C, pl, 1.5, 0.22 * H);
+    Slab sq = slab(C, pl, 1.5, 0.22 * H);
+    // A sparse scan: a thicker slab (the section is nearly flat-sided here).
+    if (sq.rows() < 600) sq = slab(C, pl, 3.0, 0.22 * H);
     // Sparse sectors are holes: a few points leak in from the thighs' inner sides.
-    Contour c = contour_of(sq, 180, false, std::max(3, int(sq.rows() / 180 / 4)));
+    const int B = std::clamp(int(sq.rows() / 4), 60, 180);
+    Contour c = contour_of(sq, B, false, std::max(3, int(sq.rows() / B / 4)));
     double lowest = 1e18;
     if (c.ok)
       for (int j = 0; j < c.polar.bins(); ++j) {
@@ -825,7 +840,21 @@ void Detector::run() {
       fx.push_back(std::accumulate(x.end() - k, x.end(), 0.0) / k);
       bx.push_back(std::accumulate(x.begin(), x.begin() + k, 0.0) / k);
     }
-    std::vector<double> tf, gf, tb, gb;
+    // A row under the chin or the occiput sees the neck's far side only (or a
+    // few stray points): an isolated spike. A running median of five removes it
+    // while keeping the steps, which span several rows.
+    auto median5 = [](const std::vector<double>& f) {
+      std::vector<double> g(f.size());
+      for (std::size_t i = 0; i < f.size(); ++i) {
+        const std::size_t a = i >= 2 ? i - 2 : 0, b = std::min(i + 3, f.size());
+        std::vector<double> w(f.begin() + std::ptrdiff_t(a), f.begin() + std::ptrdiff_t(b));
+        std::nth_element(w.begin(), w.begin() + std::ptrdiff_t(w.size() / 2), w.end());
+        g[i] = w[w.size() / 2];
+      }
+      return g;
+    };
+    fx = median5(fx);
+    bx = median5(bx);
     // The jugular notch: where the front's steep drop from the chest to the neck
     // ends; the cervicale: where the back's steep step forward onto the neck
     // begins.
@@ -854,15 +883,28 @@ void Detector::run() {
         while (kb > 0 && slope(bx, kb) > 0.6) --kb;
       }
     }
-    const bool ffb = kf < 0, bfb = kb < 0;
+    const bool ffb = kf < 0;
+    bool bfb = kb < 0;
     z_su = ffb ? 0.815 * H : zz[kf];
     z_ce = bfb ? 0.855 * H : zz[kb];
     x_su = ffb ? 0 : fx[kf];
     x_ce = bfb ? 0 : bx[kb];
+    // A rounded upper back rises onto the neck without a step: the steepest part
+    // of its profile lies below the jugular notch, which the cervicale never
+    // does. Then the cervicale stands at its usual height above the notch.
+    const char* ce_rule = bfb ? "§8 default: 85.5% of stature" : "§6: foot of the back profile's step onto the neck";
+    if (!bfb && z_ce < z_su + 0.025 * H) {
+      bfb = true;
+      z_ce = z_su + 0.04 * H;
+      std::size_t k = 0;
+      while (k + 1 < zz.size() && zz[k] < z_ce) ++k;
+      x_ce = bx[k];
+      ce_rule = "§8 default: 4% of stature above the jugular notch (the back profile has no step)";
+    }
     V["front_neck_height"] = z_su;
     V["cervicale_height"] = z_ce;
     landmark("suprasternale", z_su, ffb, ffb ? "§8 default: 81.5% of stature" : "§6: end of the front profile's drop onto the neck");
-    landmark("cervicale", z_ce, bfb, bfb ? "§8 default: 85.5% of stature" : "§6: foot of the back profile's step onto the neck");
+    landmark("cervicale", z_ce, bfb, ce_rule);
   }
   // Neck base: the plane through the two neck points; the neck: parallel to it,
   // up the neck.

@@ -1,10 +1,12 @@
 #include "modeling/scan/process_scan.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <fstream>
+#include <random>
 #include <string>
 
 #include "modeling/body/build_mesh.h"
@@ -83,6 +85,35 @@ TEST(ProcessScan, metres_and_y_up_give_the_same_body) {
   EXPECT_EQ(m.report.up_axis, 1);
   EXPECT_NEAR(m.measured.values["stature"], mm.measured.values["stature"], 3);
   EXPECT_NEAR(m.measured.values["bust_girth"], mm.measured.values["bust_girth"], 8);
+}
+
+// Bodies of `sartor populate --seed 1` that the pipeline once refused as not
+// whole people: a trunk the scanner's blind sides split into a front and a back
+// arc (no crotch found), and a neck whose profile has stray rows under the chin
+// or a rounded upper back without a step (no neck found). Each is drawn exactly
+// as populate draws body i of the seed.
+TEST(ProcessScan, bodies_once_refused_by_populate_are_measured) {
+  struct Refused {
+    Sex sex;
+    int k;  // index among the people of that sex
+  };
+  for (const Refused& b : {Refused{Sex::male, 4}, Refused{Sex::female, 40}, Refused{Sex::male, 762}}) {
+    const bool female = b.sex == Sex::female;
+    const auto people = sample_people(builtin_population(), b.sex, b.k + 1, 1000003u + (female ? 1 : 2));
+    const std::uint64_t i = 2 * std::uint64_t(b.k) + (female ? 0 : 1);
+    std::mt19937_64 rng(0x9E3779B97F4A7C15ull + i * 0xBF58476D1CE4E5B9ull + 7);
+    const double abduction = std::uniform_real_distribution<double>(15, 45)(rng);
+    const SynthesisResult truth = synthesize_body(people[std::size_t(b.k)], {.arm_abduction_deg = abduction});
+    const ScanSimResult scan = simulate_scan(build_mesh(truth.model), {.target_points = 200'000}, rng());
+    const std::string name = fmt::format("populate body {}", i);
+    ScanResult r;
+    ASSERT_NO_THROW(r = process_scan(scan.points, {}, name)) << name;
+    const auto& t = truth.measured.values;
+    const auto& m = r.measured.values;
+    EXPECT_NEAR(m["crotch_height"], t["crotch_height"], 30) << name;
+    EXPECT_NEAR(m["cervicale_height"], t["cervicale_height"], 40) << name;
+    EXPECT_NEAR(m["front_neck_height"], t["front_neck_height"], 20) << name;
+  }
 }
 
 TEST(ProcessScan, two_people_are_refused) {
