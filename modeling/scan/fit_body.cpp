@@ -479,11 +479,13 @@ void Detector::run() {
     }
     x_pelvis = 0.5 * (lo.x() + hi.x());
     const Plane pl = plane_with(Vec3(x_pelvis, 0, 0.56 * H), Vec3::UnitY(), Vec3::UnitX());
+    // Thin, for the thighs' inner sides stand close to it; thicker only when
+    // the scan is too sparse for a contour.
     Slab sq = slab(C, pl, 1.5, 0.22 * H);
-    // A sparse scan: a thicker slab (the section is nearly flat-sided here).
-    if (sq.rows() < 600) sq = slab(C, pl, 3.0, 0.22 * H);
-    // Sparse sectors are holes: a few points leak in from the thighs' inner sides.
-    const int B = std::clamp(int(sq.rows() / 4), 60, 180);
+    if (sq.rows() < 250) sq = slab(C, pl, 3.0, 0.22 * H);
+    // Sparse sectors are holes: a few points leak in from the thighs' inner
+    // sides. A sparse scan gets fewer, wider sectors.
+    const int B = std::clamp(int(sq.rows() / 4), 36, 180);
     Contour c = contour_of(sq, B, false, std::max(3, int(sq.rows() / B / 4)));
     double lowest = 1e18;
     if (c.ok)
@@ -685,9 +687,17 @@ void Detector::run() {
   // Hip: the greatest posterior protrusion of the buttocks above the crotch.
   double z_hip = kNaN;
   {
+    // Going up from the crotch, the back recedes into the lumbar hollow, then
+    // comes out again over the ribs and shoulder blades (further than flat
+    // buttocks, on some men): the buttocks are the greatest protrusion below the
+    // hollow, not above it. (The lowest levels, where the section narrows into
+    // the crotch, are no hollow.)
+    double hollow_z = zc + 0.16 * H, hollow = -1e18;
+    for (const auto& l : torso)
+      if (l.z >= zc + 0.04 * H && l.z <= zc + 0.16 * H && l.back > hollow) hollow = l.back, hollow_z = l.z;
     double back = 1e18;
     for (const auto& l : torso)
-      if (l.z <= zc + 0.16 * H && l.back < back) back = l.back, z_hip = l.z;
+      if (l.z <= std::min(hollow_z, zc + 0.16 * H) && l.back < back) back = l.back, z_hip = l.z;
     const Level l = level_at(z_hip);
     V["hip_height"] = z_hip;
     V["hip_girth"] = l.girth;
