@@ -34,6 +34,53 @@ std::filesystem::path scratch_dir() {
   return dir;
 }
 
+std::string shell_quote(const std::filesystem::path& p) {
+  std::string q(1, '\'');
+  for (const char c : p.string()) {
+    if (c == '\'') q += "'\\''";
+    else q.push_back(c);
+  }
+  q.push_back('\'');
+  return q;
+}
+
+std::string find_chromium() {
+  for (const char* name : {"chromium", "chromium-browser"}) {
+    std::string out;
+    if (run(std::string("command -v ") + name, &out) == 0 && !out.empty()) {
+      while (!out.empty() && (out.back() == '\n' || out.back() == '\r')) out.pop_back();
+      return out;
+    }
+  }
+  return {};
+}
+
+std::string chromium_command(const std::string& chromium, const std::filesystem::path& profile,
+                             const std::string& window_size) {
+  return "timeout 120 " + shell_quote(chromium) +
+         " --headless --no-sandbox --disable-gpu --disable-quic --no-first-run"
+         " --disable-background-networking --disable-component-update --disable-sync"
+         " --use-angle=swiftshader --enable-unsafe-swiftshader --enable-logging=stderr --v=0"
+         " --window-size=" + window_size + " --user-data-dir=" + shell_quote(profile);
+}
+
+std::vector<std::string> console_lines(const std::string& log) {
+  std::vector<std::string> lines;
+  std::size_t a = 0;
+  while (a < log.size()) {
+    std::size_t b = log.find('\n', a);
+    if (b == std::string::npos) b = log.size();
+    const std::string line = log.substr(a, b - a);
+    // SwiftShader's note that reading pixels back (for the screenshot) stalls
+    // the pipeline is a driver performance message, not the page's.
+    if (line.find(":CONSOLE") != std::string::npos &&
+        line.find("GL Driver Message (OpenGL, Performance") == std::string::npos)
+      lines.push_back(line);
+    a = b + 1;
+  }
+  return lines;
+}
+
 int run(const std::string& command, std::string* out, std::string* err) {
   auto dir = std::filesystem::temp_directory_path();
   static std::atomic<int> counter{0};

@@ -29,6 +29,24 @@ std::filesystem::path scratch_dir();
 /// (stderr goes to `err` when given).
 int run(const std::string& command, std::string* out = nullptr, std::string* err = nullptr);
 
+// ---- headless chromium (the browser tests) -------------------------------------
+
+/// The path of Debian's chromium ("" when it is not installed).
+std::string find_chromium();
+
+/// `p` in single quotes for a shell command.
+std::string shell_quote(const std::filesystem::path& p);
+
+/// A headless chromium command line, offline: no network services, a fresh
+/// profile in `profile`, WebGL on SwiftShader (the software renderer; there is no
+/// GPU), console messages logged on stderr; add --dump-dom or --screenshot and a URL.
+std::string chromium_command(const std::string& chromium, const std::filesystem::path& profile,
+                             const std::string& window_size = "1000,760");
+
+/// The console messages in chromium's stderr (lines with ":CONSOLE"), leaving out
+/// SwiftShader's performance note about reading pixels back for a screenshot.
+std::vector<std::string> console_lines(const std::string& log);
+
 /// #n by 3 points on an ellipse in the z = `z` plane, semi-axes a (x) and b (y).
 modeling::Points ellipse_ring(double a, double b, int n, double z = 0);
 

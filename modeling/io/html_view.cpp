@@ -56,34 +56,6 @@ void append_le(std::string& out, T value) {
   for (std::size_t b = 0; b < sizeof(U); ++b) out.push_back(static_cast<char>((u >> (8 * b)) & 0xff));
 }
 
-std::string escape_html(std::string_view s) {
-  std::string out;
-  out.reserve(s.size());
-  for (const char c : s) {
-    switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&#39;"; break;
-      default: out.push_back(c);
-    }
-  }
-  return out;
-}
-
-// JSON inside a <script> element: "</" would end the element early.
-std::string json_for_script(const json& doc) {
-  std::string text = doc.dump(-1, ' ', false, json::error_handler_t::replace);
-  std::string out;
-  out.reserve(text.size());
-  for (std::size_t i = 0; i < text.size(); ++i) {
-    out.push_back(text[i]);
-    if (text[i] == '<' && i + 1 < text.size() && text[i + 1] == '/') out.push_back('\\');
-  }
-  return out;
-}
-
 // Distinct, print-friendly colours for up to eight meshes side by side, then again.
 constexpr std::array<std::array<int, 3>, 8> kPalette{{{0xc8, 0x9f, 0x86},
                                                       {0x6f, 0x95, 0xc4},
@@ -93,6 +65,10 @@ constexpr std::array<std::array<int, 3>, 8> kPalette{{{0xc8, 0x9f, 0x86},
                                                       {0xd4, 0xb9, 0x4e},
                                                       {0x5f, 0xb3, 0xad},
                                                       {0xc7, 0x76, 0x8e}}};
+
+std::size_t palette_index(const ViewMesh& m, std::size_t i) {
+  return (m.colour >= 0 ? static_cast<std::size_t>(m.colour) : i) % kPalette.size();
+}
 
 void check_mesh(const ViewMesh& m, std::size_t i) {
   const std::string label = m.name.empty() ? fmt::format("mesh {}", i) : m.name;
@@ -137,10 +113,11 @@ json mesh_json(const ViewMesh& m, std::size_t i, const HtmlViewOptions& opts) {
       if (short_indices) append_le(idx, static_cast<std::uint16_t>(m.mesh.faces(f, c)));
       else append_le(idx, static_cast<std::uint32_t>(m.mesh.faces(f, c)));
     }
-  const auto& rgb = kPalette[i % kPalette.size()];
+  const auto& rgb = kPalette[palette_index(m, i)];
   return json{{"name", m.name},
               {"vertices", v.rows()},
               {"triangles", m.mesh.faces.rows()},
+              {"slot", m.slot < 0 ? -1 : m.slot},
               {"encoding", quantise ? "u16" : "f32"},
               {"index_encoding", short_indices ? "u16" : "u32"},
               {"lo", {lo[0], lo[1], lo[2]}},
@@ -296,11 +273,30 @@ constexpr std::string_view kScript = R"JS(
       offset: gl.getUniformLocation(prog, 'uOffset'), colour: gl.getUniformLocation(prog, 'uColour')
     };
 
-    // Side by side along +y (screen right seen from the front), each centred in x,
-    // heights kept (bodies stand on z = 0).
+    // Side by side along +y (screen right seen from the front), each place centred
+    // in x, heights kept (bodies stand on z = 0). Meshes of one slot share a place.
     const meshes = [];
+    const places = [], bySlot = new Map();
+    for (const m of data.meshes) {
+      let place = m.slot >= 0 ? bySlot.get(m.slot) : undefined;
+      if (!place) {
+        place = { lo: m.lo.slice(), hi: m.hi.slice(), members: [] };
+        places.push(place);
+        if (m.slot >= 0) bySlot.set(m.slot, place);
+      }
+      for (let a = 0; a < 3; ++a) {
+        place.lo[a] = Math.min(place.lo[a], m.lo[a]);
+        place.hi[a] = Math.max(place.hi[a], m.hi[a]);
+      }
+      place.members.push(m);
+    }
     let cursor = 0, gap = 0;
-    for (const m of data.meshes) gap = Math.max(gap, 0.15 * Math.max(m.hi[0] - m.lo[0], m.hi[1] - m.lo[1]));
+    for (const pl of places) gap = Math.max(gap, 0.15 * Math.max(pl.hi[0] - pl.lo[0], pl.hi[1] - pl.lo[1]));
+    for (const pl of places) {
+      pl.offset = [-(pl.lo[0] + pl.hi[0]) / 2, cursor - pl.lo[1], 0];
+      cursor += (pl.hi[1] - pl.lo[1]) + gap;
+    }
+    for (const pl of places) for (const m of pl.members) m.offset = pl.offset;
     for (const m of data.meshes) {
       const p = positionsOf(m);
       const short = m.index_encoding === 'u16';
@@ -318,13 +314,12 @@ constexpr std::string_view kScript = R"JS(
         pos: buffer(gl.ARRAY_BUFFER, p), normal: buffer(gl.ARRAY_BUFFER, n),
         idx: buffer(gl.ELEMENT_ARRAY_BUFFER, idx), count: idx.length, colour: m.colour,
         type: short ? gl.UNSIGNED_SHORT : gl.UNSIGNED_INT,
-        offset: [-(m.lo[0] + m.hi[0]) / 2, cursor - m.lo[1], 0], lo: m.lo, hi: m.hi
+        offset: m.offset, lo: m.lo, hi: m.hi
       });
-      cursor += (m.hi[1] - m.lo[1]) + gap;
     }
     const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+    for (const pl of places) pl.offset[1] -= (cursor - gap) / 2;
     for (const m of meshes) {
-      m.offset[1] -= (cursor - gap) / 2;
       for (let a = 0; a < 3; ++a) {
         lo[a] = Math.min(lo[a], m.lo[a] + m.offset[a]);
         hi[a] = Math.max(hi[a], m.hi[a] + m.offset[a]);
@@ -439,6 +434,48 @@ bool is_valid_id(const std::string& id) {
 
 }  // namespace
 
+std::string escape_html(std::string_view s) {
+  std::string out;
+  out.reserve(s.size());
+  for (const char c : s) {
+    switch (c) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      case '\'': out += "&#39;"; break;
+      default: out.push_back(c);
+    }
+  }
+  return out;
+}
+
+// JSON inside a <script> element: "</" would end the element early.
+std::string json_for_script(const json& doc) {
+  std::string text = doc.dump(-1, ' ', false, json::error_handler_t::replace);
+  std::string out;
+  out.reserve(text.size());
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    out.push_back(text[i]);
+    if (text[i] == '<' && i + 1 < text.size() && text[i + 1] == '/') out.push_back('\\');
+  }
+  return out;
+}
+
+std::string html_viewer_style() { return std::string(kStyle); }
+
+std::string html_page_head(const std::string& title, const std::string& style) {
+  // The policy makes "works offline" checkable: the page may run its own inline
+  // script and style and nothing else, so nothing can be fetched.
+  return fmt::format(
+      "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+      "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; "
+      "script-src 'unsafe-inline'; style-src 'unsafe-inline'\">\n"
+      "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
+      "<title>{}</title>\n<style>{}</style>\n</head>\n<body>\n",
+      escape_html(title), style);
+}
+
 std::string html_viewer_script() { return fmt::format("<script>{}</script>\n", kScript); }
 
 std::string html_view_fragment(const std::vector<ViewMesh>& meshes, const std::string& element_id,
@@ -455,7 +492,7 @@ std::string html_view_fragment(const std::vector<ViewMesh>& meshes, const std::s
   for (std::size_t i = 0; i < meshes.size(); ++i) {
     check_mesh(meshes[i], i);
     data["meshes"].push_back(mesh_json(meshes[i], i, opts));
-    const auto& rgb = kPalette[i % kPalette.size()];
+    const auto& rgb = kPalette[palette_index(meshes[i], i)];
     legend += fmt::format(
         "<li><span class=\"sartor-swatch\" style=\"background:#{:02x}{:02x}{:02x}\"></span>{} "
         "({} vertices, {} triangles)</li>",
@@ -475,17 +512,8 @@ std::string html_view_fragment(const std::vector<ViewMesh>& meshes, const std::s
 
 std::string html_view_page(const std::vector<ViewMesh>& meshes, const HtmlViewOptions& opts) {
   const std::string fragment = html_view_fragment(meshes, "sartor-view", opts);
-  const std::string title = escape_html(opts.title);
-  // The policy makes "works offline" checkable: the page may run its own inline
-  // script and style and nothing else, so nothing can be fetched.
-  return fmt::format(
-      "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-      "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; "
-      "script-src 'unsafe-inline'; style-src 'unsafe-inline'\">\n"
-      "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
-      "<title>{0}</title>\n<style>{1}</style>\n</head>\n<body>\n<h1>{0}</h1>\n{2}{3}"
-      "</body>\n</html>\n",
-      title, kStyle, html_viewer_script(), fragment);
+  return fmt::format("{}<h1>{}</h1>\n{}{}</body>\n</html>\n", html_page_head(opts.title, std::string(kStyle)),
+                     escape_html(opts.title), html_viewer_script(), fragment);
 }
 
 }  // namespace sartor::modeling

@@ -8,7 +8,8 @@
 ///     detail::write_file_atomically("view.html", html_view_page(meshes));
 ///
 /// The viewer places the meshes side by side (the first on the left, along +y,
-/// which is screen right seen from the front, +x), lights them from the camera
+/// which is screen right seen from the front, +x; meshes sharing a ViewMesh::slot
+/// stand together in one place), lights them from the camera
 /// and lets the user orbit (drag), zoom (wheel or pinch) and reset (double-click).
 /// A page can hold several viewers: html_viewer_script() once, then one
 /// html_view_fragment() per viewer (sartor report does this).
@@ -18,7 +19,9 @@
 /// turns the document title into "error: ...".
 
 #include <cstddef>
+#include <nlohmann/json.hpp>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "modeling/core/types.h"
@@ -29,6 +32,12 @@ namespace sartor::modeling {
 struct ViewMesh {
   std::string name;  ///< shown in the legend (any text; it is escaped)
   TriMesh mesh;      ///< #V by 3 finite positions (mm), #F by 3 indices in [0, #V)
+  /// Place in the row: meshes with the same slot (>= 0) are drawn together where
+  /// they are (a body and its garment); -1 gives the mesh a place of its own.
+  int slot = -1;
+  /// Palette colour (0 is skin, 1 blue, 2 green, ...); -1 for the mesh's position
+  /// in the list.
+  int colour = -1;
 };
 
 /// Options of the viewer.
@@ -45,6 +54,21 @@ struct HtmlViewOptions {
 /// \brief The viewer's script (a <script> element defining sartorViewer), to put
 /// once in a page before any html_view_fragment.
 std::string html_viewer_script();
+
+/// \brief The viewer's style sheet (the CSS text, without the <style> element) for
+/// a page's head.
+std::string html_viewer_style();
+
+/// \brief The head of a self-contained page up to and including <body>: charset,
+/// a Content-Security-Policy that allows only inline script and style (so nothing
+/// can be fetched), the title and `style` (CSS text).
+std::string html_page_head(const std::string& title, const std::string& style);
+
+/// \brief Text escaped for HTML content and attribute values.
+std::string escape_html(std::string_view text);
+
+/// \brief A JSON document as text safe inside a <script> element ("</" escaped).
+std::string json_for_script(const nlohmann::json& doc);
 
 /// \brief One viewer (a <figure> with the canvas, the embedded meshes, a legend
 /// and the call that starts it). `element_id` must be unique in the page and made

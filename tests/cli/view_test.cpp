@@ -168,6 +168,20 @@ TEST(HtmlView, fragments_share_one_script_in_a_page) {
   EXPECT_TRUE(embedded_data(b, "second").is_object());
 }
 
+TEST(HtmlView, meshes_of_one_slot_share_a_place_and_the_others_get_their_own) {
+  const TriMesh body = test::cylinder(150, 1700, 24, 6, true);
+  const TriMesh dress = test::cylinder(190, 900, 24, 4, false);
+  const json data = embedded_data(html_view_page({{"body", body, -1, 0}, {"body", body, 0, 0}, {"dress", dress, 0}}));
+  ASSERT_EQ(data["meshes"].size(), 3u);
+  EXPECT_EQ(data["meshes"][0]["slot"], -1);
+  EXPECT_EQ(data["meshes"][1]["slot"], 0);
+  EXPECT_EQ(data["meshes"][2]["slot"], 0);
+  EXPECT_EQ(data["meshes"][0]["colour"], data["meshes"][1]["colour"]) << "an explicit colour";
+  EXPECT_NE(data["meshes"][2]["colour"], data["meshes"][0]["colour"]) << "the list position's colour";
+  // The default keeps every mesh in a place of its own.
+  EXPECT_EQ(embedded_data(html_view_page({{"a", body}, {"b", dress}}))["meshes"][1]["slot"], -1);
+}
+
 // ---- the command --------------------------------------------------------------
 
 struct RunResult {
@@ -214,46 +228,9 @@ TEST(ViewCommand, a_bad_mesh_fails_with_its_name_and_writes_nothing) {
 
 // ---- in a real browser -----------------------------------------------------------
 
-std::string find_chromium() {
-  for (const char* name : {"chromium", "chromium-browser"}) {
-    std::string out;
-    if (test::run(std::string("command -v ") + name, &out) == 0 && !out.empty()) {
-      while (!out.empty() && (out.back() == '\n' || out.back() == '\r')) out.pop_back();
-      return out;
-    }
-  }
-  return {};
-}
-
-// Headless chromium, offline: no network services, a fresh profile, WebGL on
-// SwiftShader (the software renderer; there is no GPU).
-std::string chromium_command(const std::string& chromium, const fs::path& profile) {
-  return "timeout 120 " + quote(chromium) +
-         " --headless --no-sandbox --disable-gpu --disable-quic --no-first-run"
-         " --disable-background-networking --disable-component-update --disable-sync"
-         " --use-angle=swiftshader --enable-unsafe-swiftshader --enable-logging=stderr --v=0"
-         " --window-size=1000,760 --user-data-dir=" +
-         quote(profile);
-}
-
-// Console messages chromium logged (lines with ":CONSOLE"); the page logs
-// nothing itself, so any is a warning or an error.
-std::vector<std::string> console_lines(const std::string& log) {
-  std::vector<std::string> lines;
-  std::size_t a = 0;
-  while (a < log.size()) {
-    std::size_t b = log.find('\n', a);
-    if (b == std::string::npos) b = log.size();
-    const std::string line = log.substr(a, b - a);
-    // SwiftShader's note that reading pixels back (for the screenshot) stalls
-    // the pipeline is a driver performance message, not the page's.
-    if (line.find(":CONSOLE") != std::string::npos &&
-        line.find("GL Driver Message (OpenGL, Performance") == std::string::npos)
-      lines.push_back(line);
-    a = b + 1;
-  }
-  return lines;
-}
+using test::chromium_command;
+using test::console_lines;
+using test::find_chromium;
 
 TEST(ViewInBrowser, chromium_draws_a_body_and_a_box_side_by_side_without_console_errors) {
   const std::string chromium = find_chromium();
