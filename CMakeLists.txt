@@ -142,6 +142,15 @@ target_compile_options(sartor_surrogate PRIVATE ${SARTOR_WARNINGS})
 target_link_libraries(sartor_surrogate PUBLIC sartor_modeling sartor_db PRIVATE Ceres::ceres fmt::fmt Threads::Threads)
 set_target_properties(sartor_surrogate PROPERTIES EXPORT_NAME surrogate)
 
+# ---- report -----------------------------------------------------------------
+add_library(sartor_report
+  report/report.cpp
+)
+add_library(sartor::report ALIAS sartor_report)
+target_compile_options(sartor_report PRIVATE ${SARTOR_WARNINGS})
+target_link_libraries(sartor_report PUBLIC sartor_modeling sartor_db sartor_surrogate PRIVATE fmt::fmt)
+set_target_properties(sartor_report PROPERTIES EXPORT_NAME report)
+
 # ---- the sartor program -----------------------------------------------------
 add_executable(sartor
   cli/main.cpp
@@ -165,18 +174,19 @@ add_executable(sartor
   cli/cmd_sql.cpp
   cli/cmd_garment.cpp
   cli/cmd_view.cpp
+  cli/cmd_report.cpp
 )
 target_compile_options(sartor PRIVATE ${SARTOR_WARNINGS})
 target_compile_definitions(sartor PRIVATE SARTOR_VERSION="${PROJECT_VERSION}")
-target_link_libraries(sartor PRIVATE sartor_modeling sartor_db sartor_surrogate
+target_link_libraries(sartor PRIVATE sartor_modeling sartor_db sartor_surrogate sartor_report
   CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json Threads::Threads)
 
 # ---- install and package config ---------------------------------------------
-install(TARGETS sartor_modeling sartor_db sartor_surrogate EXPORT sartorTargets
+install(TARGETS sartor_modeling sartor_db sartor_surrogate sartor_report EXPORT sartorTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS sartor RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(DIRECTORY modeling db surrogate DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/sartor
+install(DIRECTORY modeling db surrogate report DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/sartor
   FILES_MATCHING PATTERN "*.h")
 install(EXPORT sartorTargets NAMESPACE sartor:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/sartor)
 configure_package_config_file(schema/sartorConfig.cmake.in

@@ -21,6 +21,7 @@ void register_generate(CLI::App& app);
 void register_database(CLI::App& app);  // ingest, populate and the queries (cli/db_common.h)
 void register_garment(CLI::App& app);
 void register_view(CLI::App& app);
+void register_report(CLI::App& app);
 
 /// Write a JSON document to stdout (pretty, one trailing newline).
 void print_json(const nlohmann::json& doc);

@@ -30,6 +30,7 @@ int main(int argc, char** argv) {
   sartor::cli::register_database(app);
   sartor::cli::register_garment(app);
   sartor::cli::register_view(app);
+  sartor::cli::register_report(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

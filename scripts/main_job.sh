@@ -41,4 +41,7 @@ echo "== made to measure: a body and a dress from four measurements" >&2
 "$sartor" garment --db "$db" --sex female --stature 1650 --bust-girth 920 --waist-girth 740 \
   --hip-girth 1000 --type dress -o "$out/mtm_dress"
 "$sartor" view "$out/mtm_body.glb" "$out/mtm_dress/garment.glb" -o "$out/mtm_view.html"
-echo "== done: $out/ (database, size chart, representatives, made-to-measure body, dress patterns, viewer)" >&2
+echo "== the report: population, size chart, representative bodies and the dress in one page" >&2
+"$sartor" report --db "$db" --chart womens-dress \
+  --measure stature=1650,bust_girth=920,waist_girth=740,hip_girth=1000 -o "$out/report.html"
+echo "== done: $out/ (database, size chart, representatives, made-to-measure body, dress patterns, viewer, report.html)" >&2

@@ -62,6 +62,8 @@ sartor_test(garment_test
   cli/garment_cli_test.cpp)
 sartor_test(view_test cli/view_test.cpp)
 sartor_test(bad_input_test cli/bad_input_test.cpp)
+sartor_test(report_test report/report_test.cpp)
+target_link_libraries(report_test PRIVATE sartor_report)
 # Kills and races real ingest processes (about a minute): label slow, left out of
 # the sanitizer stage.
 add_executable(crash_test cli/crash_test.cpp)
@@ -70,6 +72,7 @@ target_link_libraries(crash_test PRIVATE sartor_test_helpers sartor_db GTest::gt
 add_dependencies(crash_test sartor)
 gtest_discover_tests(crash_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 LABELS slow)
 target_compile_definitions(view_test PRIVATE SARTOR_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+target_compile_definitions(report_test PRIVATE SARTOR_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 if(SARTOR_BUILD_BENCHMARKS)
   foreach(b bench_synth bench_scan_prep bench_scan bench_surrogate bench_db bench_garment)
