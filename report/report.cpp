@@ -197,6 +197,7 @@ std::string svg_scatter(const json& chart, const json& scatter) {
   const Axis x{xlo - xpad, xhi + xpad, 64, double(w - 12)}, y{ylo - ypad, yhi + ypad, double(ht - 46), 28};
   svg += svg_axes(x, y, chart["primary"].get<std::string>() + " (mm)",
                   chart["secondary"].get<std::string>() + " (mm)", false);
+  std::string labels;  // over the points, so dense charts stay readable
   for (const auto& s : chart["sizes"]) {
     const double pc = s["primary_centre"], sc = s["secondary_centre"];
     const bool in = s["in_cover"];
@@ -207,7 +208,7 @@ std::string svg_scatter(const json& chart, const json& scatter) {
         x0, y0, x1 - x0, y1 - y0, in ? "#dbe7f5" : "#f1eee4", s["size"].get<std::string>(),
         s["count"].get<std::size_t>());
     const double fs = std::clamp((x1 - x0) / 5.0, 7.0, 12.0);
-    svg += fmt::format(
+    labels += fmt::format(
         "<text x=\"{0:.1f}\" y=\"{1:.1f}\" text-anchor=\"middle\" font-size=\"{2:.1f}\" fill=\"#333\">{3}</text>"
         "<text x=\"{0:.1f}\" y=\"{4:.1f}\" text-anchor=\"middle\" font-size=\"{2:.1f}\" fill=\"#333\" "
         "font-weight=\"{5}\">{6:.1f}%</text>\n",
@@ -217,7 +218,7 @@ std::string svg_scatter(const json& chart, const json& scatter) {
   for (const auto& p : scatter["points"])
     svg += fmt::format("<circle cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"3\" fill=\"#1d3f6e\" fill-opacity=\"0.75\"/>\n",
                        x(p[0].get<double>()), y(p[1].get<double>()));
-  return svg + "</svg>\n";
+  return svg + labels + "</svg>\n";
 }
 
 // ---- gathering ------------------------------------------------------------------
@@ -592,9 +593,6 @@ Report build_report(db::Database& db, const std::string& db_label, const ReportO
     reps.push_back({{"size", s.label}, {"members", s.count}, {"share", s.share}});
   }
   r.data["representatives"] = reps;
-  if (chart.cover_sizes > shown.size())
-    r.warnings.push_back(fmt::format("{}: showing the {} largest of the {} sizes in the cover", db_label,
-                                     shown.size(), chart.cover_sizes));
 
   std::string sex = opts.body_sex;
   if (sex.empty()) sex = choice.sex.empty() || choice.sex == "unknown" ? "female" : choice.sex;
@@ -646,7 +644,13 @@ std::string report_html(const Report& r) {
   if (r.representatives.empty()) {
     page += "<p class=\"sartor-note\">No size has members, so there is no representative body.</p>\n";
   } else {
-    page += "<p class=\"sartor-meta\">The mean body of each size in the cover, left to right as in the chart.</p>\n";
+    const std::size_t cover = c["cover_sizes"].get<std::size_t>();
+    page += r.representatives.size() < cover
+                ? fmt::format("<p class=\"sartor-meta\">The mean body of each of the {} largest of the {} sizes in the "
+                              "cover, left to right as in the chart.</p>\n",
+                              r.representatives.size(), cover)
+                : std::string("<p class=\"sartor-meta\">The mean body of each size in the cover, left to right as in "
+                              "the chart.</p>\n");
     page += modeling::html_view_fragment(r.representatives, "sartor-representatives",
                                          {.width_px = r.viewer_width_px, .height_px = r.viewer_height_px});
   }
