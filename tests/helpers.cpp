@@ -2,12 +2,15 @@
 
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <map>
 #include <random>
 #include <sstream>
+#include <fcntl.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 #include <utility>
@@ -47,6 +50,53 @@ int run(const std::string& command, std::string* out, std::string* err) {
   std::filesystem::remove(out_path);
   std::filesystem::remove(err_path);
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128;
+}
+
+std::string quote(const std::filesystem::path& p) {
+  // Appending, not operator+: GCC 12 gives a false -Wrestrict warning on "'" + s + "'".
+  std::string q(1, '\'');
+  for (const char c : p.string()) {
+    if (c == '\'') q.append("'\\''");
+    else q.push_back(c);
+  }
+  q.push_back('\'');
+  return q;
+}
+
+RunResult sartor(const std::string& args) {
+  RunResult r;
+  r.code = run(quote(sartor_binary()) + " " + args, &r.out, &r.err);
+  return r;
+}
+
+Measured run_measured(const std::vector<std::string>& args, const std::filesystem::path& err_file,
+                      int uid) {
+  std::vector<std::string> argv_s{sartor_binary()};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : argv_s) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const auto t0 = std::chrono::steady_clock::now();
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int fd = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    const int null = ::open("/dev/null", O_WRONLY);
+    ::dup2(fd, 2);
+    ::dup2(null, 1);
+    if (uid >= 0 && (::setgid(static_cast<gid_t>(uid)) != 0 || ::setuid(static_cast<uid_t>(uid)) != 0))
+      ::_exit(126);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  Measured m;
+  int status = 0;
+  rusage usage{};
+  ::wait4(pid, &status, 0, &usage);
+  m.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  m.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  m.max_rss_kb = usage.ru_maxrss;
+  m.err = slurp(err_file);
+  return m;
 }
 
 modeling::Points ellipse_ring(double a, double b, int n, double z) {

@@ -29,6 +29,34 @@ std::filesystem::path scratch_dir();
 /// (stderr goes to `err` when given).
 int run(const std::string& command, std::string* out = nullptr, std::string* err = nullptr);
 
+/// `p` single-quoted for the shell (a quote inside it escaped), for the command
+/// lines of run() and sartor().
+std::string quote(const std::filesystem::path& p);
+
+/// What one run of the sartor program gave: its exit code, stdout and stderr.
+struct RunResult {
+  int code = -1;
+  std::string out, err;
+};
+
+/// Run `sartor ARGS` through the shell (so quote() every path in `args`).
+RunResult sartor(const std::string& args);
+
+/// A run of the sartor program with its cost.
+struct Measured {
+  int code = -1;         ///< exit code, or 128 + the signal that ended it
+  std::string err;       ///< its stderr
+  double seconds = 0;    ///< wall time
+  long max_rss_kb = 0;   ///< peak resident memory of the child
+};
+
+/// Run the sartor program with `args` (no shell), stderr into `err_file`, stdout
+/// discarded. With `uid` >= 0 the child drops to that user first (root reads any
+/// file, so an unreadable file needs an ordinary user); exit code 126 means it
+/// could not.
+Measured run_measured(const std::vector<std::string>& args, const std::filesystem::path& err_file,
+                      int uid = -1);
+
 /// #n by 3 points on an ellipse in the z = `z` plane, semi-axes a (x) and b (y).
 modeling::Points ellipse_ring(double a, double b, int n, double z = 0);
 

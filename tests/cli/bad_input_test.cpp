@@ -5,13 +5,9 @@
 // 20 million points over a tiny body must be refused at once, without the
 // allocation they ask for.
 #include <gtest/gtest.h>
-#include <sys/resource.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
-#include <fcntl.h>
 #include <unistd.h>
 
-#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -194,51 +190,7 @@ TEST(BadInput, ten_points_are_read_as_ten_points) {
 
 // ---- the commands ----------------------------------------------------------------
 
-std::string quote(const fs::path& p) {
-  std::string q(1, '\'');
-  q.append(p.string()).push_back('\'');
-  return q;
-}
-
-// Runs sartor with `args` (no shell), collecting stderr, the exit code, the
-// wall time and the peak resident memory of the child.
-struct Measured {
-  int code = -1;
-  std::string err;
-  double seconds = 0;
-  long max_rss_kb = 0;
-};
-// With `uid` >= 0 the child drops to that user first (root reads any file, so
-// an unreadable file needs an ordinary user).
-Measured run_sartor(const std::vector<std::string>& args, const fs::path& err_file,
-                    int uid = -1) {
-  std::vector<std::string> argv_s{test::sartor_binary()};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : argv_s) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  const auto t0 = std::chrono::steady_clock::now();
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const int fd = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
-    const int null = ::open("/dev/null", O_WRONLY);
-    ::dup2(fd, 2);
-    ::dup2(null, 1);
-    if (uid >= 0 && (::setgid(static_cast<gid_t>(uid)) != 0 || ::setuid(static_cast<uid_t>(uid)) != 0))
-      ::_exit(126);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  Measured m;
-  int status = 0;
-  rusage usage{};
-  ::wait4(pid, &status, 0, &usage);
-  m.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  m.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  m.max_rss_kb = usage.ru_maxrss;
-  m.err = test::slurp(err_file);
-  return m;
-}
+using test::Measured;
 
 TEST(BadInput, scan_sim_and_view_fail_with_exit_1_naming_the_file_and_write_nothing) {
   const fs::path dir = test::scratch_dir();
@@ -253,12 +205,12 @@ TEST(BadInput, scan_sim_and_view_fail_with_exit_1_naming_the_file_and_write_noth
   for (const Case& c : cases) {
     SCOPED_TRACE(c.file);
     const std::string path = (dir / c.file).string();
-    const Measured scan = run_sartor({"scan-sim", path, "-o", (out / "scan.ply").string()},
+    const Measured scan = test::run_measured({"scan-sim", path, "-o", (out / "scan.ply").string()},
                                      dir / "err.txt");
     EXPECT_EQ(scan.code, 1) << scan.err;
     EXPECT_NE(scan.err.find(path), std::string::npos) << scan.err;
     EXPECT_NE(scan.err.find(c.problem), std::string::npos) << scan.err;
-    const Measured view = run_sartor({"view", path, "-o", (out / "view.html").string()},
+    const Measured view = test::run_measured({"view", path, "-o", (out / "view.html").string()},
                                      dir / "err.txt");
     EXPECT_EQ(view.code, 1) << view.err;
     EXPECT_NE(view.err.find(path), std::string::npos) << view.err;
@@ -277,7 +229,7 @@ TEST(BadInput, an_unreadable_file_is_refused_by_name) {
   for (const char* cmd : {"scan-sim", "view"}) {
     SCOPED_TRACE(cmd);
     const Measured m =
-        run_sartor({cmd, path, "-o", (dir / "out.ply").string()}, dir / "err.txt", uid);
+        test::run_measured({cmd, path, "-o", (dir / "out.ply").string()}, dir / "err.txt", uid);
     ASSERT_NE(m.code, 126) << "cannot switch to user " << uid;
     EXPECT_EQ(m.code, 1) << m.err;
     EXPECT_NE(m.err.find(path + ": cannot open: Permission denied"), std::string::npos) << m.err;
@@ -292,14 +244,14 @@ TEST(BadInput, headers_claiming_20_million_points_are_refused_at_once) {
   // program's own baseline: under AddressSanitizer its runtime alone holds some
   // 340 MB); honouring any of these headers would take 240-480 MB more.
   test::write_file(dir / "empty-baseline.ply", "");
-  const Measured base = run_sartor({"scan-sim", (dir / "empty-baseline.ply").string(), "-o",
+  const Measured base = test::run_measured({"scan-sim", (dir / "empty-baseline.ply").string(), "-o",
                                     (dir / "scan.ply").string()},
                                    dir / "err.txt");
   const long kCapKb = base.max_rss_kb + 100 * 1024;
   for (const char* file : {"huge-header.ply", "huge-header-ascii.ply", "huge-count.stl",
                            "huge-accessor.glb"}) {
     SCOPED_TRACE(file);
-    const Measured m = run_sartor({"scan-sim", (dir / file).string(), "-o",
+    const Measured m = test::run_measured({"scan-sim", (dir / file).string(), "-o",
                                    (dir / "scan.ply").string()},
                                   dir / "err.txt");
     EXPECT_EQ(m.code, 1) << m.err;
@@ -330,13 +282,13 @@ TEST(BadInput, export_refuses_broken_model_files_by_name) {
     const std::string path = (dir / file).string();
     for (const char* target : {"body.glb", "body.smis"}) {
       const Measured m =
-          run_sartor({"export", path, "-o", (dir / "out" / target).string()}, dir / "err.txt");
+          test::run_measured({"export", path, "-o", (dir / "out" / target).string()}, dir / "err.txt");
       EXPECT_EQ(m.code, 1) << m.err;
       EXPECT_NE(m.err.find(path), std::string::npos) << m.err;
     }
     for (const Case& c : cases)
       if (c.file == file) {
-        const Measured m = run_sartor({"export", path, "-o", (dir / "out" / "b.stl").string()},
+        const Measured m = test::run_measured({"export", path, "-o", (dir / "out" / "b.stl").string()},
                                       dir / "err.txt");
         EXPECT_NE(m.err.find(c.problem), std::string::npos) << m.err;
       }

@@ -24,24 +24,10 @@ namespace fs = std::filesystem;
 using json = nlohmann::json;
 using namespace sartor::modeling;
 
-// Single-quoted for the shell. (Appending, not operator+: GCC 12 gives a false
-// -Wrestrict warning on "'" + s + "'".)
-std::string quote(const fs::path& p) {
-  std::string q(1, '\'');
-  q.append(p.string()).push_back('\'');
-  return q;
-}
+using test::quote;
 
-// Runs `sartor ARGS`; the exit code, with stdout and stderr.
-struct RunResult {
-  int code = -1;
-  std::string out, err;
-};
-RunResult sartor(const std::string& args) {
-  RunResult r;
-  r.code = test::run(quote(test::sartor_binary()) + " " + args, &r.out, &r.err);
-  return r;
-}
+using test::RunResult;
+using test::sartor;
 
 using test::slurp;
 

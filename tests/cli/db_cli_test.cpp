@@ -24,21 +24,10 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
-std::string quote(const fs::path& p) {
-  std::string q(1, '\'');
-  q.append(p.string()).push_back('\'');
-  return q;
-}
+using test::quote;
 
-struct RunResult {
-  int code = -1;
-  std::string out, err;
-};
-RunResult sartor(const std::string& args) {
-  RunResult r;
-  r.code = test::run(quote(test::sartor_binary()) + " " + args, &r.out, &r.err);
-  return r;
-}
+using test::RunResult;
+using test::sartor;
 
 // One database of six synthesised people (--direct: no scans) for the suite.
 class DbCli : public ::testing::Test {

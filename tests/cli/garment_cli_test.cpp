@@ -13,28 +13,16 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int code;
-  std::string out, err;
-};
-Result garment(const std::string& args) {
-  Result r;
-  r.code = test::run(test::sartor_binary() + " garment " + args, &r.out, &r.err);
-  return r;
-}
-
-// Single-quoted for the shell (appending: GCC 12 warns falsely on "'" + s + "'").
-std::string q(const fs::path& p) {
-  std::string out(1, '\'');
-  out.append(p.string()).push_back('\'');
-  return out;
-}
+using test::RunResult;
+// `sartor garment ARGS`.
+RunResult garment(const std::string& args) { return test::sartor("garment " + args); }
+using test::quote;
 
 TEST(GarmentCli, writes_the_garment_and_prints_json) {
   const fs::path dir = test::scratch_dir();
   modeling::write_model(dir / "body.model.json", test::garment_test_body());
-  const Result r = garment("--model " + q(dir / "body.model.json") +
-                           " --type skirt --ease waist=40,hip=80 --json -o " + q(dir / "out"));
+  const RunResult r = garment("--model " + quote(dir / "body.model.json") +
+                              " --type skirt --ease waist=40,hip=80 --json -o " + quote(dir / "out"));
   ASSERT_EQ(r.code, 0) << r.err;
   const auto doc = nlohmann::json::parse(r.out);
   EXPECT_EQ(doc["type"], "skirt");
@@ -50,17 +38,17 @@ TEST(GarmentCli, writes_the_garment_and_prints_json) {
 
 TEST(GarmentCli, bad_input_exits_1_and_names_the_problem_writing_nothing) {
   const fs::path dir = test::scratch_dir();
-  Result r = garment("--model " + q(dir / "missing.model.json") + " -o " + q(dir / "out"));
+  RunResult r = garment("--model " + quote(dir / "missing.model.json") + " -o " + quote(dir / "out"));
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.err.find("missing.model.json"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(dir / "out"));
   test::write_file(dir / "bad.model.json", "{\"not\": \"a model\"}");
-  r = garment("--model " + q(dir / "bad.model.json") + " -o " + q(dir / "out"));
+  r = garment("--model " + quote(dir / "bad.model.json") + " -o " + quote(dir / "out"));
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.err.find("bad.model.json"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(dir / "out"));
   modeling::write_model(dir / "body.model.json", test::garment_test_body());
-  r = garment("--model " + q(dir / "body.model.json") + " --ease bust=lots -o " + q(dir / "out"));
+  r = garment("--model " + quote(dir / "body.model.json") + " --ease bust=lots -o " + quote(dir / "out"));
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.err.find("--ease"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(dir / "out"));

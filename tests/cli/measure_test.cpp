@@ -36,21 +36,10 @@ namespace fs = std::filesystem;
 using json = nlohmann::json;
 using namespace sartor::modeling;
 
-std::string quote(const fs::path& p) {
-  std::string q(1, '\'');
-  q.append(p.string()).push_back('\'');
-  return q;
-}
+using test::quote;
 
-struct RunResult {
-  int code = -1;
-  std::string out, err;
-};
-RunResult sartor(const std::string& args) {
-  RunResult r;
-  r.code = test::run(quote(test::sartor_binary()) + " " + args, &r.out, &r.err);
-  return r;
-}
+using test::RunResult;
+using test::sartor;
 
 // One synthesised woman and one man, and a default (~400,000-point) scan of each,
 // each made the first time a test of the process asks for it (ctest runs every

@@ -24,11 +24,7 @@ namespace fs = std::filesystem;
 using json = nlohmann::json;
 using namespace sartor::modeling;
 
-std::string quote(const fs::path& p) {
-  std::string q(1, '\'');
-  q.append(p.string()).push_back('\'');
-  return q;
-}
+using test::quote;
 
 std::string decode_base64(const std::string& s) {
   auto value = [](char c) -> int {
@@ -170,15 +166,8 @@ TEST(HtmlView, fragments_share_one_script_in_a_page) {
 
 // ---- the command --------------------------------------------------------------
 
-struct RunResult {
-  int code = -1;
-  std::string out, err;
-};
-RunResult sartor(const std::string& args) {
-  RunResult r;
-  r.code = test::run(quote(test::sartor_binary()) + " " + args, &r.out, &r.err);
-  return r;
-}
+using test::RunResult;
+using test::sartor;
 
 TEST(ViewCommand, writes_one_page_for_several_meshes_and_summarises_with_json) {
   const fs::path dir = test::scratch_dir();
