@@ -79,6 +79,18 @@ Database Database::open(const std::filesystem::path& path, const OpenOptions& op
       throw IoError(name + ": no such database file");
   }
 
+  std::error_code ec;
+  if (!opts.read_only && !in_memory && std::filesystem::exists(path, ec)) {
+    // A file without any write permission bit is the user saying "do not change
+    // this". The kernel lets root write it anyway, so the bits are honoured here.
+    using std::filesystem::perms;
+    const perms mode = std::filesystem::status(path, ec).permissions();
+    if (!ec && (mode & (perms::owner_write | perms::group_write | perms::others_write)) == perms::none)
+      throw IoError(fmt::format("{}: the database file is read-only (mode {:03o}); this command writes to "
+                                "it: make the file writable, or use a command that only reads",
+                                name, static_cast<unsigned>(mode) & 0777u));
+  }
+
   int flags = opts.read_only ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE;
   if (opts.create) flags |= SQLITE_OPEN_CREATE;
   sqlite3* raw = nullptr;
@@ -88,6 +100,12 @@ Database Database::open(const std::filesystem::path& path, const OpenOptions& op
     throw IoError(name + ": cannot open the database: " + msg);
   }
   Database db(raw, name, opts.read_only);  // closes the handle if a step below throws
+  // SQLite falls back to reading when the file cannot be opened for writing (no
+  // permission for this user, an immutable file, a read-only mount); a writer
+  // would then fail at its first write, so it is refused here instead.
+  if (!opts.read_only && sqlite3_db_readonly(raw, "main") == 1)
+    throw IoError(name + ": the database file is read-only (it cannot be opened for writing); this "
+                         "command writes to it: make the file writable, or use a command that only reads");
   sqlite3_extended_result_codes(raw, 1);
   sqlite3_busy_timeout(raw, static_cast<int>(opts.busy_timeout.count()));
   db.exec("PRAGMA foreign_keys = ON");

@@ -131,6 +131,15 @@ void sync_matrix_columns(Database& db) {
     fill.step();
   }
 }
+
+// True when measurements_wide is exactly the view wide_view_sql() makes (SQLite
+// keeps a CREATE statement's text as written, without the semicolon).
+bool has_current_wide_view(Database& db) {
+  const std::string sql = wide_view_sql();
+  const std::size_t begin = sql.find("CREATE VIEW"), end = sql.rfind(';');
+  Statement q = db.prepare("SELECT sql FROM sqlite_master WHERE type = 'view' AND name = 'measurements_wide'");
+  return q.step() && q.column_text(0) == sql.substr(begin, end - begin);
+}
 }  // namespace
 
 std::string wide_view_sql() {
@@ -166,7 +175,9 @@ Database open_store(const std::filesystem::path& path, const OpenOptions& opts) 
     Transaction tx(db);
     // The matrix and the view follow the catalogue compiled into this sartor.
     sync_matrix_columns(db);
-    db.exec(wide_view_sql());
+    // Only when it differs: recreating the view changes the file, and a command
+    // that then fails (a damaged body, a bad option) must leave it as it was.
+    if (!has_current_wide_view(db)) db.exec(wide_view_sql());
     store_template(db);
     tx.commit();
   }

@@ -62,6 +62,7 @@ sartor_test(garment_test
   cli/garment_cli_test.cpp)
 sartor_test(view_test cli/view_test.cpp)
 sartor_test(bad_input_test cli/bad_input_test.cpp)
+sartor_test(db_bad_input_test cli/db_bad_input_test.cpp)
 # Kills and races real ingest processes (about a minute): label slow, left out of
 # the sanitizer stage.
 add_executable(crash_test cli/crash_test.cpp)
