@@ -3,8 +3,8 @@
 # stages:
 #   normal  the Release build in ./build, every test (ctest)
 #   asan    the AddressSanitizer + UBSan build in ./build-asan, every test but
-#           those labelled "slow" (none is yet: label an accuracy-style test so
-#           when it takes too long under the sanitizers); any sanitizer report
+#           those labelled "slow" (crash_test, big_scan_test: tests that take
+#           too long under the sanitizers); any sanitizer report
 #           fails the test it happens in
 #   fuzz    scripts/fuzz.sh: every libFuzzer target for 30 s (SARTOR_FUZZ_SECONDS)
 #

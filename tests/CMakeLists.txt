@@ -70,6 +70,13 @@ target_compile_options(crash_test PRIVATE ${SARTOR_WARNINGS})
 target_link_libraries(crash_test PRIVATE sartor_test_helpers sartor_db GTest::gtest_main)
 add_dependencies(crash_test sartor)
 gtest_discover_tests(crash_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 LABELS slow)
+# A 20-million-point scan through `sartor measure` (about a minute, 240 MB of
+# disk): label slow as well.
+add_executable(big_scan_test cli/big_scan_test.cpp)
+target_compile_options(big_scan_test PRIVATE ${SARTOR_WARNINGS})
+target_link_libraries(big_scan_test PRIVATE sartor_test_helpers sartor_modeling GTest::gtest_main)
+add_dependencies(big_scan_test sartor)
+gtest_discover_tests(big_scan_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 LABELS slow)
 target_compile_definitions(view_test PRIVATE SARTOR_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 if(SARTOR_BUILD_BENCHMARKS)

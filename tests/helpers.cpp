@@ -95,6 +95,8 @@ Measured run_measured(const std::vector<std::string>& args, const std::filesyste
   m.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   m.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   m.max_rss_kb = usage.ru_maxrss;
+  m.cpu_seconds = double(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+                  double(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec) / 1e6;
   m.err = slurp(err_file);
   return m;
 }

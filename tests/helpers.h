@@ -47,6 +47,7 @@ struct Measured {
   int code = -1;         ///< exit code, or 128 + the signal that ended it
   std::string err;       ///< its stderr
   double seconds = 0;    ///< wall time
+  double cpu_seconds = 0;  ///< user + system time of the child
   long max_rss_kb = 0;   ///< peak resident memory of the child
 };
 
