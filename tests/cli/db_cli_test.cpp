@@ -25,7 +25,6 @@ namespace fs = std::filesystem;
 using json = nlohmann::json;
 
 using test::quote;
-
 using test::RunResult;
 using test::sartor;
 

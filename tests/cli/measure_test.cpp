@@ -37,7 +37,6 @@ using json = nlohmann::json;
 using namespace sartor::modeling;
 
 using test::quote;
-
 using test::RunResult;
 using test::sartor;
 
