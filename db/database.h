@@ -51,7 +51,10 @@ class Database {
   /// private in-memory database.
   /// \throw InvalidInputError for read_only together with create, or a negative timeout.
   /// \throw IoError when the file is absent (without create), is not a database, or
-  /// cannot be opened.
+  /// cannot be opened; and, unless read_only, when the file is read-only: it has no
+  /// write permission bit (refused even for root, whom the kernel would let write
+  /// it) or SQLite can only open it for reading (no permission, an immutable file,
+  /// a read-only mount).
   static Database open(const std::filesystem::path& path, const OpenOptions& opts = {});
 
   Database(Database&& other) noexcept;
