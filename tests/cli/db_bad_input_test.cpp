@@ -1,9 +1,9 @@
 // Damaged and protected databases through every command that opens one: a
 // read-only file, a corrupted mesh blob and a database written by a newer
 // sartor. A refusal must be exit code 1 (not a crash, not a usage error) with a
-// message naming the file and the problem; refused or not, the file must stay
-// byte for byte as it was, with `PRAGMA integrity_check` ok. A read-only file
-// must still serve every command that only reads.
+// message naming the file and the problem, and no output file; refused or not,
+// the database must stay byte for byte as it was, with `PRAGMA integrity_check`
+// ok. A read-only file must still serve every command that only reads.
 //
 // Every command that takes --db is one row of kCommands: a new one (such as
 // `sartor report --db`) is one more row.
@@ -57,6 +57,11 @@ const std::vector<DbCommand> kCommands = {
     {"garment --db", "garment --db {db} --sex female {tape} --type skirt -o {out}/garment", false, false},
 };
 
+// A command's run and the folder it was given for {out}.
+struct Outcome : test::RunResult {
+  fs::path out;
+};
+
 // ---- the database, once per suite ------------------------------------------------------
 
 // Ten women stored without scans and a surrogate trained on them: every command
@@ -94,7 +99,7 @@ class DbBadInput : public ::testing::Test {
   }
 
   // `sartor -q ARGS` with the placeholders filled; {out} is a new empty folder.
-  static test::RunResult run(const DbCommand& c, const fs::path& db) {
+  static Outcome run(const DbCommand& c, const fs::path& db) {
     const fs::path out = test::scratch_dir();
     std::string args = c.args;
     const std::vector<std::pair<std::string, std::string>> fill = {
@@ -103,7 +108,10 @@ class DbBadInput : public ::testing::Test {
     for (const auto& [key, value] : fill)
       for (std::size_t at = args.find(key); at != std::string::npos; at = args.find(key, at + value.size()))
         args.replace(at, key.size(), value);
-    return test::sartor("-q " + args);
+    Outcome o;
+    static_cast<test::RunResult&>(o) = test::sartor("-q " + args);
+    o.out = out;
+    return o;
   }
 
   static fs::path* dir_;
@@ -136,8 +144,8 @@ std::string integrity(const fs::path& p) {
   return ::testing::AssertionSuccess();
 }
 
-// Exit code 1 and a message holding the file and each of `parts`.
-::testing::AssertionResult refused(const test::RunResult& r, const fs::path& db,
+// Exit code 1, a message holding the file and each of `parts`, and nothing written.
+::testing::AssertionResult refused(const Outcome& r, const fs::path& db,
                                    const std::vector<std::string>& parts) {
   if (r.code != 1) return ::testing::AssertionFailure() << "exit code " << r.code << ", stderr: " << r.err;
   for (const std::string& part : parts)
@@ -145,6 +153,7 @@ std::string integrity(const fs::path& p) {
       return ::testing::AssertionFailure() << "stderr lacks \"" << part << "\": " << r.err;
   if (r.err.find(db.string()) == std::string::npos)
     return ::testing::AssertionFailure() << "stderr does not name " << db << ": " << r.err;
+  if (!fs::is_empty(r.out)) return ::testing::AssertionFailure() << "refused, but wrote into " << r.out;
   return ::testing::AssertionSuccess() << r.err;
 }
 
@@ -157,7 +166,7 @@ std::string integrity(const fs::path& p) {
 // could only open for reading (an ordinary user without permission, an immutable
 // file, a read-only mount). Commands that only read open with SQLITE_OPEN_READONLY
 // and so work on either.
-void check_read_only(const DbCommand& c, const fs::path& db, const test::RunResult& r, const std::string& before) {
+void check_read_only(const DbCommand& c, const fs::path& db, const Outcome& r, const std::string& before) {
   SCOPED_TRACE(c.name);
   if (c.writes)
     EXPECT_TRUE(refused(r, db, {"read-only"}));
@@ -212,7 +221,7 @@ void damage_mesh(const fs::path& file, const std::string& how) {
   ASSERT_EQ(d.changes(), 1);
 }
 
-void check_damaged(const DbCommand& c, const fs::path& db, const test::RunResult& r, const std::string& before,
+void check_damaged(const DbCommand& c, const fs::path& db, const Outcome& r, const std::string& before,
                    const std::string& body) {
   SCOPED_TRACE(c.name);
   if (c.loads_body)
@@ -235,7 +244,7 @@ TEST_F(DbBadInput, a_corrupted_mesh_blob_is_refused_by_every_command_that_decode
       if (c.writes && !c.loads_body) continue;
       // The queries do not depend on how the mesh is damaged: once is enough.
       if (!c.loads_body && how != "flip") continue;
-      const test::RunResult r = run(c, db);
+      const Outcome r = run(c, db);
       check_damaged(c, db, r, before, body);
       if (how == "flip" && c.loads_body) {
         EXPECT_NE(r.err.find("hash"), std::string::npos) << r.err;
