@@ -64,6 +64,7 @@ sartor_test(view_test cli/view_test.cpp)
 sartor_test(bad_input_test cli/bad_input_test.cpp)
 sartor_test(report_test report/report_test.cpp)
 target_link_libraries(report_test PRIVATE sartor_report)
+sartor_test(db_bad_input_test cli/db_bad_input_test.cpp)
 # Kills and races real ingest processes (about a minute): label slow, left out of
 # the sanitizer stage.
 add_executable(crash_test cli/crash_test.cpp)
@@ -71,6 +72,13 @@ target_compile_options(crash_test PRIVATE ${SARTOR_WARNINGS})
 target_link_libraries(crash_test PRIVATE sartor_test_helpers sartor_db GTest::gtest_main)
 add_dependencies(crash_test sartor)
 gtest_discover_tests(crash_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 LABELS slow)
+# A 20-million-point scan through `sartor measure` (about a minute, 240 MB of
+# disk): label slow as well.
+add_executable(big_scan_test cli/big_scan_test.cpp)
+target_compile_options(big_scan_test PRIVATE ${SARTOR_WARNINGS})
+target_link_libraries(big_scan_test PRIVATE sartor_test_helpers sartor_modeling GTest::gtest_main)
+add_dependencies(big_scan_test sartor)
+gtest_discover_tests(big_scan_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 LABELS slow)
 target_compile_definitions(view_test PRIVATE SARTOR_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 target_compile_definitions(report_test PRIVATE SARTOR_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 

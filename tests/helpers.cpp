@@ -2,12 +2,15 @@
 
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <map>
 #include <random>
 #include <sstream>
+#include <fcntl.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 #include <utility>
@@ -34,16 +37,6 @@ std::filesystem::path scratch_dir() {
   return dir;
 }
 
-std::string shell_quote(const std::filesystem::path& p) {
-  std::string q(1, '\'');
-  for (const char c : p.string()) {
-    if (c == '\'') q += "'\\''";
-    else q.push_back(c);
-  }
-  q.push_back('\'');
-  return q;
-}
-
 std::string find_chromium() {
   for (const char* name : {"chromium", "chromium-browser"}) {
     std::string out;
@@ -57,11 +50,11 @@ std::string find_chromium() {
 
 std::string chromium_command(const std::string& chromium, const std::filesystem::path& profile,
                              const std::string& window_size) {
-  return "timeout 120 " + shell_quote(chromium) +
+  return "timeout 120 " + quote(chromium) +
          " --headless --no-sandbox --disable-gpu --disable-quic --no-first-run"
          " --disable-background-networking --disable-component-update --disable-sync"
          " --use-angle=swiftshader --enable-unsafe-swiftshader --enable-logging=stderr --v=0"
-         " --window-size=" + window_size + " --user-data-dir=" + shell_quote(profile);
+         " --window-size=" + window_size + " --user-data-dir=" + quote(profile);
 }
 
 std::vector<std::string> console_lines(const std::string& log) {
@@ -94,6 +87,55 @@ int run(const std::string& command, std::string* out, std::string* err) {
   std::filesystem::remove(out_path);
   std::filesystem::remove(err_path);
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128;
+}
+
+std::string quote(const std::filesystem::path& p) {
+  // Appending, not operator+: GCC 12 gives a false -Wrestrict warning on "'" + s + "'".
+  std::string q(1, '\'');
+  for (const char c : p.string()) {
+    if (c == '\'') q.append("'\\''");
+    else q.push_back(c);
+  }
+  q.push_back('\'');
+  return q;
+}
+
+RunResult sartor(const std::string& args) {
+  RunResult r;
+  r.code = run(quote(sartor_binary()) + " " + args, &r.out, &r.err);
+  return r;
+}
+
+Measured run_measured(const std::vector<std::string>& args, const std::filesystem::path& err_file,
+                      int uid) {
+  std::vector<std::string> argv_s{sartor_binary()};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : argv_s) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const auto t0 = std::chrono::steady_clock::now();
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int fd = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    const int null = ::open("/dev/null", O_WRONLY);
+    ::dup2(fd, 2);
+    ::dup2(null, 1);
+    if (uid >= 0 && (::setgid(static_cast<gid_t>(uid)) != 0 || ::setuid(static_cast<uid_t>(uid)) != 0))
+      ::_exit(126);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  Measured m;
+  int status = 0;
+  rusage usage{};
+  ::wait4(pid, &status, 0, &usage);
+  m.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  m.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  m.max_rss_kb = usage.ru_maxrss;
+  m.cpu_seconds = double(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+                  double(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec) / 1e6;
+  m.err = slurp(err_file);
+  return m;
 }
 
 modeling::Points ellipse_ring(double a, double b, int n, double z) {

@@ -34,9 +34,6 @@ int run(const std::string& command, std::string* out = nullptr, std::string* err
 /// The path of Debian's chromium ("" when it is not installed).
 std::string find_chromium();
 
-/// `p` in single quotes for a shell command.
-std::string shell_quote(const std::filesystem::path& p);
-
 /// A headless chromium command line, offline: no network services, a fresh
 /// profile in `profile`, WebGL on SwiftShader (the software renderer; there is no
 /// GPU), console messages logged on stderr; add --dump-dom or --screenshot and a URL.
@@ -46,6 +43,34 @@ std::string chromium_command(const std::string& chromium, const std::filesystem:
 /// The console messages in chromium's stderr (lines with ":CONSOLE"), leaving out
 /// SwiftShader's performance note about reading pixels back for a screenshot.
 std::vector<std::string> console_lines(const std::string& log);
+/// `p` single-quoted for the shell (a quote inside it escaped), for the command
+/// lines of run() and sartor().
+std::string quote(const std::filesystem::path& p);
+
+/// What one run of the sartor program gave: its exit code, stdout and stderr.
+struct RunResult {
+  int code = -1;
+  std::string out, err;
+};
+
+/// Run `sartor ARGS` through the shell (so quote() every path in `args`).
+RunResult sartor(const std::string& args);
+
+/// A run of the sartor program with its cost.
+struct Measured {
+  int code = -1;         ///< exit code, or 128 + the signal that ended it
+  std::string err;       ///< its stderr
+  double seconds = 0;    ///< wall time
+  double cpu_seconds = 0;  ///< user + system time of the child
+  long max_rss_kb = 0;   ///< peak resident memory of the child
+};
+
+/// Run the sartor program with `args` (no shell), stderr into `err_file`, stdout
+/// discarded. With `uid` >= 0 the child drops to that user first (root reads any
+/// file, so an unreadable file needs an ordinary user); exit code 126 means it
+/// could not.
+Measured run_measured(const std::vector<std::string>& args, const std::filesystem::path& err_file,
+                      int uid = -1);
 
 /// #n by 3 points on an ellipse in the z = `z` plane, semi-axes a (x) and b (y).
 modeling::Points ellipse_ring(double a, double b, int n, double z = 0);

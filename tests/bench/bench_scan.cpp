@@ -582,7 +582,7 @@ std::string run_capture(const std::string& cmd, int* status) {
   return out;
 }
 
-std::string shell_quote(const std::string& s) {
+std::string quote(const std::string& s) {
   std::string q = "'";
   for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
   return q + "'";
@@ -606,14 +606,14 @@ json timing(const Args& args) {
     write_points_ply(plys.back(), scan.points, "bench_scan timing scan");
     fmt::print("scan {}: {} points ({} on the body), written to {}\n", i, scan.points.rows(), scan.body_points,
                plys.back().string());
-    files += " " + shell_quote(plys.back().string());
+    files += " " + quote(plys.back().string());
   }
   const fs::path& ply = plys.front();
 
   const fs::path self = fs::read_symlink("/proc/self/exe");
   int status = 0;
   const std::string out = run_capture(
-      shell_quote(self.string()) + " --time-child " + std::to_string(args.timing_runs) + files, &status);
+      quote(self.string()) + " --time-child " + std::to_string(args.timing_runs) + files, &status);
   json t;
   try {
     t = json::parse(out.substr(out.find('{')));
@@ -634,8 +634,8 @@ json timing(const Args& args) {
   if (args.open3d) {
     const fs::path script = fs::path(SARTOR_BENCH_SOURCE_DIR) / "open3d_baseline.py";
     // One OpenMP thread and one core, as for sartor.
-    const std::string cmd = "OMP_NUM_THREADS=1 taskset -c 0 " + shell_quote(args.python) + " " +
-                            shell_quote(script.string()) + " " + shell_quote(ply.string()) + " --runs " +
+    const std::string cmd = "OMP_NUM_THREADS=1 taskset -c 0 " + quote(args.python) + " " +
+                            quote(script.string()) + " " + quote(ply.string()) + " --runs " +
                             std::to_string(args.open3d_runs);
     const std::string o3 = run_capture(cmd, &status);
     json o;

@@ -35,7 +35,7 @@ struct RunResult {
 };
 RunResult sartor(const std::string& args) {
   RunResult r;
-  r.code = test::run(shell_quote(test::sartor_binary()) + " " + args, &r.out, &r.err);
+  r.code = test::run(quote(test::sartor_binary()) + " " + args, &r.out, &r.err);
   return r;
 }
 
@@ -54,10 +54,10 @@ class Report : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new fs::path(test::scratch_dir());
-    setup_ = new RunResult(sartor("populate --count 30 --seed 11 --direct --jobs 2 --db " + shell_quote(db())));
+    setup_ = new RunResult(sartor("populate --count 30 --seed 11 --direct --jobs 2 --db " + quote(db())));
     if (setup_->code != 0) return;
     fs::copy_file(db(), bare());
-    *setup_ = sartor("train --db " + shell_quote(db()) + " --sex female --folds 0 --jobs 2");
+    *setup_ = sartor("train --db " + quote(db()) + " --sex female --folds 0 --jobs 2");
   }
   static void TearDownTestSuite() {
     delete setup_;
@@ -226,12 +226,12 @@ TEST_F(Report, without_a_surrogate_the_panel_says_so_unless_it_was_asked_for) {
 
   // The command: a warning on stderr and a page; asked for, exit 1 and no page.
   const fs::path out = dir() / "bare.html";
-  RunResult cmd = sartor("report --db " + shell_quote(bare()) + " -o " + shell_quote(out));
+  RunResult cmd = sartor("report --db " + quote(bare()) + " -o " + quote(out));
   EXPECT_EQ(cmd.code, 0) << cmd.err;
   EXPECT_NE(cmd.err.find("warning: "), std::string::npos) << cmd.err;
   EXPECT_TRUE(fs::exists(out));
   const fs::path asked = dir() / "asked.html";
-  cmd = sartor("report --db " + shell_quote(bare()) + " --measure bust_girth=920 -o " + shell_quote(asked));
+  cmd = sartor("report --db " + quote(bare()) + " --measure bust_girth=920 -o " + quote(asked));
   EXPECT_EQ(cmd.code, 1);
   EXPECT_NE(cmd.err.find("bare.sartor"), std::string::npos) << cmd.err;
   EXPECT_FALSE(fs::exists(asked));
@@ -240,29 +240,29 @@ TEST_F(Report, without_a_surrogate_the_panel_says_so_unless_it_was_asked_for) {
 TEST_F(Report, bad_databases_and_options_fail_naming_them_and_write_nothing) {
   const fs::path out = dir() / "bad.html";
   auto expect_refused = [&](const std::string& args, const std::string& says, int code = 1) {
-    const RunResult r = sartor("report " + args + " -o " + shell_quote(out));
+    const RunResult r = sartor("report " + args + " -o " + quote(out));
     EXPECT_EQ(r.code, code) << args << "\n" << r.err;
     EXPECT_NE(r.err.find(says), std::string::npos) << args << "\n" << r.err;
     EXPECT_FALSE(fs::exists(out)) << args;
   };
-  expect_refused("--db " + shell_quote(dir() / "none.sartor"), "none.sartor: no such");
+  expect_refused("--db " + quote(dir() / "none.sartor"), "none.sartor: no such");
   test::write_file(dir() / "junk.sartor", std::string(4096, 'x'));
-  expect_refused("--db " + shell_quote(dir() / "junk.sartor"), "junk.sartor");
+  expect_refused("--db " + quote(dir() / "junk.sartor"), "junk.sartor");
   const fs::path newer = dir() / "newer.sartor";
   fs::copy_file(bare(), newer, fs::copy_options::overwrite_existing);
   {
     db::Database store = db::open_store(newer);
     store.exec("INSERT INTO schema_version(version, name) VALUES (99, 'future')");
   }
-  expect_refused("--db " + shell_quote(newer), "newer");
+  expect_refused("--db " + quote(newer), "newer");
   const fs::path empty = dir() / "empty.sartor";
   { db::open_store(empty, {.create = true}); }
-  expect_refused("--db " + shell_quote(empty), "empty.sartor: holds no bodies");
-  expect_refused("--db " + shell_quote(db()) + " --chart gowns", "--chart 'gowns'");
-  expect_refused("--db " + shell_quote(db()) + " --measure bust=9", "unknown measurement 'bust'");
-  expect_refused("--db " + shell_quote(db()) + " --measure bust_girth=4000",
+  expect_refused("--db " + quote(empty), "empty.sartor: holds no bodies");
+  expect_refused("--db " + quote(db()) + " --chart gowns", "--chart 'gowns'");
+  expect_refused("--db " + quote(db()) + " --measure bust=9", "unknown measurement 'bust'");
+  expect_refused("--db " + quote(db()) + " --measure bust_girth=4000",
                  "trained.sartor: made-to-measure body");
-  const RunResult usage = sartor("report --db " + shell_quote(db()));
+  const RunResult usage = sartor("report --db " + quote(db()));
   EXPECT_EQ(usage.code, 2) << usage.err;
   EXPECT_NE(usage.err.find("--output is required"), std::string::npos) << usage.err;
 }
@@ -274,13 +274,13 @@ TEST_F(Report, chromium_draws_the_plots_and_both_3d_views_without_console_errors
   if (chromium.empty()) GTEST_SKIP() << "chromium is not installed (scripts/test.sh installs it)";
   if (test::run("command -v python3") != 0) GTEST_SKIP() << "python3 is not installed";
   const fs::path page = dir() / "report.html";
-  const RunResult r = sartor("report --db " + shell_quote(db()) + " -o " + shell_quote(page) +
+  const RunResult r = sartor("report --db " + quote(db()) + " -o " + quote(page) +
                              " --max-bodies 4 --title 'Report test'");
   ASSERT_EQ(r.code, 0) << r.err;
   const std::string url = "file://" + fs::absolute(page).string();
 
   std::string dom, log;
-  ASSERT_EQ(test::run(test::chromium_command(chromium, dir() / "profile1") + " --dump-dom " + shell_quote(url), &dom,
+  ASSERT_EQ(test::run(test::chromium_command(chromium, dir() / "profile1") + " --dump-dom " + quote(url), &dom,
                       &log),
             0)
       << log;
@@ -298,16 +298,16 @@ TEST_F(Report, chromium_draws_the_plots_and_both_3d_views_without_console_errors
   // The whole page at half scale: 1000 by 4400 CSS pixels.
   const fs::path shot = dir() / "report.png";
   ASSERT_EQ(test::run(test::chromium_command(chromium, dir() / "profile2", "1000,4400") +
-                          " --force-device-scale-factor=0.5 --screenshot=" + shell_quote(shot) + " " +
-                          shell_quote(url),
+                          " --force-device-scale-factor=0.5 --screenshot=" + quote(shot) + " " +
+                          quote(url),
                       nullptr, &log),
             0)
       << log;
   ASSERT_TRUE(fs::exists(shot)) << log;
   const auto& bg = report::kPlotBackground;
   std::string text;
-  ASSERT_EQ(test::run("python3 " + shell_quote(fs::path(SARTOR_TEST_SOURCE_DIR) / "cli/png_bands.py") + " " +
-                          shell_quote(shot) + " 244,244,244 " + fmt::format("{},{},{}:8", bg[0], bg[1], bg[2]),
+  ASSERT_EQ(test::run("python3 " + quote(fs::path(SARTOR_TEST_SOURCE_DIR) / "cli/png_bands.py") + " " +
+                          quote(shot) + " 244,244,244 " + fmt::format("{},{},{}:8", bg[0], bg[1], bg[2]),
                       &text),
             0);
   const json stats = json::parse(text);
