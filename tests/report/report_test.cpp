@@ -27,17 +27,9 @@ namespace {
 
 namespace fs = std::filesystem;
 using json = nlohmann::json;
-using test::shell_quote;
-
-struct RunResult {
-  int code = -1;
-  std::string out, err;
-};
-RunResult sartor(const std::string& args) {
-  RunResult r;
-  r.code = test::run(quote(test::sartor_binary()) + " " + args, &r.out, &r.err);
-  return r;
-}
+using test::quote;
+using test::RunResult;
+using test::sartor;
 
 json embedded_report_data(const std::string& page) {
   const std::string open = "id=\"sartor-report-data\">";
