@@ -1,5 +1,6 @@
 #include "modeling/garment/flatten.h"
 
+#include <Eigen/Dense>
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 #include <cmath>
@@ -46,7 +47,8 @@ FlattenStrain flatten_strain(const TriMesh& mesh, const Points2& uv) {
 }
 
 FlattenResult flatten_piece(const TriMesh& mesh, const Points2& initial,
-                            const FlattenOptions& opts) {
+                            const FlattenOptions& opts,
+                            const std::vector<LengthConstraint>& lengths) {
   const int nv = int(mesh.vertices.rows()), nf = int(mesh.faces.rows());
   SARTOR_ASSERT(initial.rows() == nv);
   // Each triangle laid flat isometrically in its own frame.
@@ -133,6 +135,38 @@ FlattenResult flatten_piece(const TriMesh& mesh, const Points2& initial,
     const Eigen::MatrixXd sol = solver.solve(rhs);
     if (solver.info() != Eigen::Success) throw SolverError("flattening: the ARAP solve failed");
     out.uv = sol;
+  }
+  // Seam lengths: min (u - u0)' L (u - u0) subject to len_s(u) = length_s, by
+  // Newton steps on the linearised lengths: with G_s the gradient of len_s,
+  // du = -sum_s lambda_s L^-1 G_s, where (G_s . L^-1 G_t) lambda = len(u) - length.
+  const int nc = int(lengths.size());
+  for (int it = 0; nc > 0 && it < 8; ++it) {
+    Eigen::VectorXd g(nc);
+    std::vector<Eigen::MatrixXd> G(nc, Eigen::MatrixXd::Zero(nv, 2)), Z(nc);
+    for (int c = 0; c < nc; ++c) {
+      double len = 0;
+      for (const auto& [a, b] : lengths[c].edges) {
+        const Vec2 d = (out.uv.row(a) - out.uv.row(b)).transpose();
+        const double l = d.norm();
+        len += l;
+        if (l < 1e-12) continue;
+        G[c].row(a) += (d / l).transpose();
+        G[c].row(b) -= (d / l).transpose();
+      }
+      g[c] = len - lengths[c].length_mm;
+    }
+    out.length_error_mm = g.cwiseAbs().maxCoeff();
+    if (out.length_error_mm < 1e-4) break;
+    for (int c = 0; c < nc; ++c) {
+      Z[c] = solver.solve(G[c]);
+      if (solver.info() != Eigen::Success)
+        throw SolverError("flattening: the seam-length solve failed");
+    }
+    Eigen::MatrixXd M(nc, nc);
+    for (int a = 0; a < nc; ++a)
+      for (int b = 0; b < nc; ++b) M(a, b) = (G[a].array() * Z[b].array()).sum();
+    const Eigen::VectorXd lambda = M.completeOrthogonalDecomposition().solve(g);
+    for (int c = 0; c < nc; ++c) out.uv -= lambda[c] * Z[c];
   }
   out.strain = flatten_strain(mesh, out.uv);
   return out;

@@ -3,6 +3,9 @@
 /// as-rigid-as-possible map (local-global, Liu et al. 2008) with Eigen, and the
 /// strain of the result.
 
+#include <array>
+#include <vector>
+
 #include "modeling/core/types.h"
 
 namespace sartor::modeling {
@@ -28,15 +31,28 @@ struct FlattenStrain {
 struct FlattenResult {
   Points2 uv;  ///< #V by 2, millimetres
   FlattenStrain strain;
-  int iterations = 0;  ///< local-global iterations made
+  int iterations = 0;          ///< local-global iterations made
+  double length_error_mm = 0;  ///< largest |2D length - prescribed| over the chains, after the pass
+};
+
+/// A chain of mesh edges (e.g. one seam of a piece's boundary) whose total length
+/// on the pattern must be `length_mm`.
+struct LengthConstraint {
+  std::vector<std::array<int, 2>> edges;  ///< vertex index pairs
+  double length_mm = 0;                   ///< usually the chain's 3D length
 };
 
 /// \brief Flatten a piece (a disk) to the plane, starting from `initial` (#V by 2,
 /// e.g. its parameter-plane coordinates in mm, same orientation as the faces).
+/// After the ARAP iterations, a constrained least-squares pass moves the map as
+/// little as it can (in the ARAP system's metric) so that every chain in
+/// `lengths` has its prescribed 2D length (Newton steps on the linearised
+/// lengths, to 1e-4 mm); chains sewn together thus come out equal.
 /// \param mesh #V by 3 vertices (mm), #F by 3 faces
 /// \throw SolverError when the linear system cannot be factored
 FlattenResult flatten_piece(const TriMesh& mesh, const Points2& initial,
-                            const FlattenOptions& opts = {});
+                            const FlattenOptions& opts = {},
+                            const std::vector<LengthConstraint>& lengths = {});
 
 /// Strain of a 2D pattern `uv` (#V by 2) against its 3D piece.
 FlattenStrain flatten_strain(const TriMesh& mesh, const Points2& uv);

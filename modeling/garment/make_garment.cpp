@@ -249,6 +249,7 @@ Surface build_surface(const BodyRings& R, const BodyTemplate& T, const Levels& L
   for (double tl : {L.t_bust, L.t_waist, L.t_hip}) {
     const double step_t = 1.0 / splits[std::clamp(int(std::floor(tl)), 0, top - 1)];
     std::erase_if(rows, [&](const Row& row) {
+      if (row.locked) return false;  // an earlier level's row stays
       for (double k : kept)
         if (std::abs(row.t - k) < 1e-9) return false;
       return std::abs(row.t - tl) < 0.6 * step_t;
@@ -404,6 +405,7 @@ struct PieceSpec {
     bool along_row = false;
   };
   std::vector<std::array<DartSpec, 2>> darts;  // candidate pairs, in order of use
+  bool mirrored = false;  // symmetric about centre_u: automatic darts come in mirrored pairs
 };
 
 bool has_tag(const Tags& t, const std::string& s) {
@@ -589,7 +591,14 @@ class GarmentBuilder {
   LeftCurves left_curves() const {
     LeftCurves c;
     const double Qc = S_.Q * S_.cs, cs = S_.cs;
-    const double Vap = V_of_t(L_.t_armpit) - opts_.armhole_drop_mm;
+    // The armhole's lowest point sits armhole_drop below the body's armpit, but
+    // never below the bust row: on a body whose bust level lies close under the
+    // armpit (seen on surrogate bodies, 9 mm), a deeper armhole would cut the
+    // garment's sides away at the bust and its bust girth would come out short
+    // of body + ease (by 10-26 mm).
+    const double Vb = V_of_t(L_.t_bust), Vpit = V_of_t(L_.t_armpit);
+    const double Vap =
+        std::min(Vpit, std::max(Vpit - opts_.armhole_drop_mm, Vb + 0.5 * opts_.grid_spacing_mm));
     const double Vac = V_of_t(L_.t_across), Vacro = V_of_t(L_.t_acromion), Vtop = S_.V.back();
     c.v_armpit = Vap;
     const double a = (armhole_half_columns_ + 1) * cs, w = 0.5 * a;
@@ -696,6 +705,7 @@ class GarmentBuilder {
                {{{"dart_side_left", Vb, Qc, side_apex, true},
                  {"dart_side_right", Vb, -Qc, -side_apex, true}}},
                {{{"dart_left_2", ub2, Vw, apex - 15}, {"dart_right_2", -ub2, Vw, apex - 15}}}};
+    f.mirrored = true;
     specs.push_back(f);
     // Back: U from the left side (Q) over the centre back (2Q) to the right side (3Q).
     PieceSpec b{"bodice_back", {}, 2 * Qc, Qc, 3 * Qc, Vw, Vtop, {}};
@@ -723,6 +733,7 @@ class GarmentBuilder {
           {"dart_neck_right", 2 * Qc + dn, neck_v(2 * Qc + dn), neck_apex}}},
         {{{"dart_left_2", 2 * Qc - d2, Vw, back_apex - 20},
           {"dart_right_2", 2 * Qc + d2, Vw, back_apex - 20}}}};
+    b.mirrored = true;
     specs.push_back(b);
     // Shoulder pieces between the yoke seams, over the shoulder line.
     PieceSpec sl{"shoulder_left", {}, Qc, 0, 2 * Qc, V_of_t(L_.t_across) - 10, Vtop, {}};
@@ -756,6 +767,7 @@ class GarmentBuilder {
     f.darts = {{{{"dart_left", col(0.5), Vw, apex}, {"dart_right", -col(0.5), Vw, apex}}},
                {{{"dart_left_2", col(0.78), Vw, Vw - 0.75 * depth},
                  {"dart_right_2", -col(0.78), Vw, Vw - 0.75 * depth}}}};
+    f.mirrored = true;
     specs.push_back(f);
     PieceSpec b{"skirt_back", {}, 2 * Qc, Qc, 3 * Qc, Vhem, Vw, {}};
     b.loop = {{"hem", row_points(Vhem, Qc, 3 * Qc)},
@@ -768,6 +780,7 @@ class GarmentBuilder {
                  {"dart_right", 2 * Qc + col(0.4), Vw, back_apex}}},
                {{{"dart_left_2", 2 * Qc - col(0.72), Vw, Vw - 0.8 * depth},
                  {"dart_right_2", 2 * Qc + col(0.72), Vw, Vw - 0.8 * depth}}}};
+    b.mirrored = true;
     specs.push_back(b);
   }
 
@@ -847,8 +860,24 @@ class GarmentBuilder {
 
     // Flatten; cut darts pair by pair while the strain is over the limit.
     auto flatten_now = [&]() {
-      const FlattenResult fr =
-          flatten_piece(P.mesh, P.flat.rows() == P.param.rows() ? P.flat : P.param, opts_.flatten);
+      // Every named stretch of the boundary keeps its 3D length on the pattern,
+      // so seams and dart legs sewn together are equal by construction.
+      const std::vector<int> loop = boundary_loop(P.mesh.faces, int(P.param.rows()), 0);
+      std::vector<LengthConstraint> lengths;
+      for (const std::string& name : names) {
+        LengthConstraint c;
+        double l3 = 0;
+        for (std::size_t i = 0; i < loop.size(); ++i) {
+          const int a = loop[i], b = loop[(i + 1) % loop.size()];
+          if (!has_tag(bp.tags[a], name) || !has_tag(bp.tags[b], name)) continue;
+          c.edges.push_back({a, b});
+          l3 += (P.mesh.vertices.row(a) - P.mesh.vertices.row(b)).norm();
+        }
+        c.length_mm = l3;
+        if (!c.edges.empty()) lengths.push_back(std::move(c));
+      }
+      const FlattenResult fr = flatten_piece(
+          P.mesh, P.flat.rows() == P.param.rows() ? P.flat : P.param, opts_.flatten, lengths);
       P.flat = fr.uv;
       P.strain = fr.strain;
     };
@@ -858,6 +887,27 @@ class GarmentBuilder {
       if (dart_line(P, pair[0]).empty() || dart_line(P, pair[1]).empty()) continue;
       for (const auto& d : pair) cut_dart(bp, d, names);
       flatten_now();
+    }
+    // Dong & Yuan: darts where the strain would exceed the limit. Where the
+    // planned darts are not enough, a slit runs from the boundary along mesh
+    // edges to the most strained vertex (and its mirror image on a symmetric
+    // piece), and the piece is flattened again.
+    // A cut that does not lower what is over the limit by 5% is undone, and no
+    // more are tried.
+    for (int k = 0; k < opts_.max_auto_darts; ++k) {
+      const bool rms_over = P.strain.rms > opts_.strain_rms_limit,
+                 max_over = P.strain.max > opts_.strain_limit;
+      if (!rms_over && !max_over) break;
+      const BuiltPiece before = bp;
+      const std::vector<std::string> names_before = names;
+      if (!auto_dart(bp, spec, names)) break;
+      flatten_now();
+      const bool better = (rms_over && P.strain.rms < 0.95 * before.piece.strain.rms) ||
+                          (max_over && P.strain.max < 0.95 * before.piece.strain.max);
+      if (!better) {
+        bp = before, names = names_before;
+        break;
+      }
     }
     P.boundary = boundary_loop(P.mesh.faces, int(P.param.rows()), 0);
     SARTOR_ASSERT(!P.boundary.empty(), spec.name + ": no boundary loop");
@@ -987,6 +1037,212 @@ class GarmentBuilder {
     }
     names.push_back(ta), names.push_back(tb);
     P.darts.push_back({d.name, d.along_row ? d.v_edge : d.u, 0, 0});
+  }
+
+  // Edge strain |l2D / l3D - 1| averaged (RMS) over each vertex's edges.
+  std::vector<double> vertex_strain(const GarmentPiece& P) const {
+    const int nv = int(P.mesh.vertices.rows());
+    std::vector<double> sum(nv, 0);
+    std::vector<int> cnt(nv, 0);
+    for (int f = 0; f < P.mesh.faces.rows(); ++f)
+      for (int e = 0; e < 3; ++e) {
+        const int a = P.mesh.faces(f, e), b = P.mesh.faces(f, (e + 1) % 3);
+        const double l3 = (P.mesh.vertices.row(a) - P.mesh.vertices.row(b)).norm();
+        const double eps = (P.flat.row(a) - P.flat.row(b)).norm() / std::max(l3, 1e-12) - 1;
+        sum[a] += eps * eps, sum[b] += eps * eps, ++cnt[a], ++cnt[b];
+      }
+    for (int v = 0; v < nv; ++v) sum[v] = cnt[v] ? std::sqrt(sum[v] / cnt[v]) : 0;
+    return sum;
+  }
+
+  // One automatic dart (two on a symmetric piece); false when none fits.
+  bool auto_dart(BuiltPiece& bp, const PieceSpec& spec, std::vector<std::string>& names) {
+    GarmentPiece& P = bp.piece;
+    const int nv = int(P.mesh.vertices.rows());
+    std::vector<char> on_boundary(nv, 0);
+    for (int v : boundary_loop(P.mesh.faces, nv, P.mesh.faces(0, 0))) on_boundary[v] = 1;
+    // The boundary loop may not start on vertex faces(0,0)'s loop; mark every open edge.
+    {
+      std::map<std::pair<int, int>, int> count;
+      for (int f = 0; f < P.mesh.faces.rows(); ++f)
+        for (int e = 0; e < 3; ++e) {
+          const int a = P.mesh.faces(f, e), b = P.mesh.faces(f, (e + 1) % 3);
+          ++count[{std::min(a, b), std::max(a, b)}];
+        }
+      for (const auto& [e, c] : count)
+        if (c == 1) on_boundary[e.first] = on_boundary[e.second] = 1;
+    }
+    // The strain smoothed over each vertex's neighbours, and the distance to the
+    // boundary: a dart's apex lies inside (2.5 grid spacings in), where the
+    // strain is highest, so the slit opens a region and not one triangle.
+    std::vector<std::vector<int>> adj(nv);
+    for (int f = 0; f < P.mesh.faces.rows(); ++f)
+      for (int e = 0; e < 3; ++e) adj[P.mesh.faces(f, e)].push_back(P.mesh.faces(f, (e + 1) % 3));
+    const std::vector<double> raw = vertex_strain(P);
+    std::vector<double> score(nv, 0);
+    for (int v = 0; v < nv; ++v) {
+      double s = raw[v];
+      for (int w : adj[v]) s += raw[w];
+      score[v] = s / double(1 + adj[v].size());
+    }
+    // Distance along edges to the boundary (multi-source Dijkstra).
+    std::vector<double> depth(nv, 1e300);
+    using Item = std::pair<double, int>;
+    std::vector<Item> heap;
+    for (int v = 0; v < nv; ++v)
+      if (on_boundary[v]) depth[v] = 0, heap.push_back({0.0, v});
+    std::make_heap(heap.begin(), heap.end(), std::greater<>());
+    while (!heap.empty()) {
+      std::pop_heap(heap.begin(), heap.end(), std::greater<>());
+      const auto [d, v] = heap.back();
+      heap.pop_back();
+      if (d > depth[v]) continue;
+      for (int w : adj[v]) {
+        const double nd = d + (P.mesh.vertices.row(v) - P.mesh.vertices.row(w)).norm();
+        if (nd < depth[w]) {
+          depth[w] = nd;
+          heap.push_back({nd, w});
+          std::push_heap(heap.begin(), heap.end(), std::greater<>());
+        }
+      }
+    }
+    const double min_depth = 2.5 * opts_.grid_spacing_mm;  // a dart at least this long
+    int apex = -1;
+    for (int v = 0; v < nv; ++v)
+      if (depth[v] >= min_depth && (apex < 0 || score[v] > score[apex])) apex = v;
+    if (apex < 0) return false;
+    std::vector<int> apexes{apex};
+    if (spec.mirrored) {
+      const Vec2 m(2 * spec.centre_u - P.param(apex, 0), P.param(apex, 1));
+      int best = -1;
+      for (int v = 0; v < nv; ++v)
+        if (depth[v] >= min_depth && v != apex &&
+            (best < 0 || (P.param.row(v).transpose() - m).norm() <
+                             (P.param.row(best).transpose() - m).norm()))
+          best = v;
+      if (best >= 0 && (P.param.row(best).transpose() - m).norm() > 0.5 * S_.cs &&
+          std::abs(P.param(apex, 0) - spec.centre_u) > S_.cs)
+        apexes.push_back(best);
+    }
+    bool any = false;
+    for (int a : apexes) {
+      const std::string name = fmt::format("dart_auto_{}", P.darts.size() + 1);
+      any = cut_slit(bp, a, name, names) || any;
+    }
+    return any;
+  }
+
+  // Cut the piece along the shortest path (in 3D) from a plain boundary vertex
+  // (on one seam, not a corner, not a dart) through interior vertices to `apex`.
+  bool cut_slit(BuiltPiece& bp, int apex, const std::string& name,
+                std::vector<std::string>& names) {
+    GarmentPiece& P = bp.piece;
+    const int nv = int(P.mesh.vertices.rows()), nf = int(P.mesh.faces.rows());
+    std::map<std::pair<int, int>, std::vector<int>> edge_faces;
+    for (int f = 0; f < nf; ++f)
+      for (int e = 0; e < 3; ++e) {
+        const int a = P.mesh.faces(f, e), b = P.mesh.faces(f, (e + 1) % 3);
+        edge_faces[{std::min(a, b), std::max(a, b)}].push_back(f);
+      }
+    std::vector<char> on_boundary(nv, 0);
+    std::vector<std::vector<int>> adj(nv);
+    for (const auto& [e, fs] : edge_faces) {
+      if (fs.size() == 1) on_boundary[e.first] = on_boundary[e.second] = 1;
+      adj[e.first].push_back(e.second), adj[e.second].push_back(e.first);
+    }
+    if (on_boundary[apex]) return false;
+    auto plain_start = [&](int v) {
+      if (!on_boundary[v] || bp.tags[v].size() != 1 || bp.tags[v][0].rfind("dart_", 0) == 0)
+        return false;
+      // Both boundary neighbours on the same seam: not next to a corner.
+      for (int w : adj[v])
+        if (on_boundary[w] && edge_faces.at({std::min(v, w), std::max(v, w)}).size() == 1 &&
+            (bp.tags[w].size() != 1 || bp.tags[w][0] != bp.tags[v][0]))
+          return false;
+      return true;
+    };
+    // Dijkstra from the apex; interior vertices relax, plain boundary vertices end.
+    std::vector<double> dist(nv, 1e300);
+    std::vector<int> prev(nv, -1);
+    using Item = std::pair<double, int>;
+    std::vector<Item> heap{{0.0, apex}};
+    dist[apex] = 0;
+    int start = -1;
+    while (!heap.empty()) {
+      std::pop_heap(heap.begin(), heap.end(), std::greater<>());
+      const auto [d, v] = heap.back();
+      heap.pop_back();
+      if (d > dist[v]) continue;
+      if (on_boundary[v]) {
+        start = v;
+        break;
+      }
+      for (int w : adj[v]) {
+        if (on_boundary[w] && !plain_start(w)) continue;
+        const double nd = d + (P.mesh.vertices.row(v) - P.mesh.vertices.row(w)).norm();
+        if (nd < dist[w]) {
+          dist[w] = nd, prev[w] = v;
+          heap.push_back({nd, w});
+          std::push_heap(heap.begin(), heap.end(), std::greater<>());
+        }
+      }
+    }
+    if (start < 0) return false;
+    std::vector<int> path;  // start ... apex
+    for (int v = start; v >= 0; v = prev[v]) path.push_back(v);
+    if (path.size() < 3) return false;
+    // Faces on the left of the directed path take the duplicated vertices: the
+    // faces round the cut vertices, joined across edges that are not the path.
+    const std::set<int> cut(path.begin(), path.end() - 1);
+    std::set<std::pair<int, int>> path_edges;
+    for (std::size_t i = 0; i + 1 < path.size(); ++i)
+      path_edges.insert({std::min(path[i], path[i + 1]), std::max(path[i], path[i + 1])});
+    std::vector<int> parent(nf, -1);
+    std::function<int(int)> find = [&](int x) {
+      return parent[x] == x ? x : parent[x] = find(parent[x]);
+    };
+    for (int f = 0; f < nf; ++f)
+      for (int e = 0; e < 3; ++e)
+        if (cut.count(P.mesh.faces(f, e))) parent[f] = f;
+    for (const auto& [e, fs] : edge_faces) {
+      if (fs.size() != 2 || path_edges.count(e) || !(cut.count(e.first) || cut.count(e.second)))
+        continue;
+      parent[find(fs[0])] = find(fs[1]);
+    }
+    int left = -1, right = -1;
+    for (int f : edge_faces.at({std::min(path[0], path[1]), std::max(path[0], path[1])}))
+      for (int e = 0; e < 3; ++e)
+        if (P.mesh.faces(f, e) == path[0])
+          (P.mesh.faces(f, (e + 1) % 3) == path[1] ? left : right) = f;
+    if (left < 0 || right < 0 || find(left) == find(right)) return false;
+    const int side = find(left);
+    const int n_new = int(path.size()) - 1;
+    const bool warm = P.flat.rows() == nv;
+    P.param.conservativeResize(nv + n_new, 2);
+    P.mesh.vertices.conservativeResize(nv + n_new, 3);
+    if (warm) P.flat.conservativeResize(nv + n_new, 2);
+    std::map<int, int> dup;
+    const std::string ta = name + "_a", tb = name + "_b";
+    for (int i = 0; i < n_new; ++i) {
+      const int v = path[i], w = nv + i;
+      dup[v] = w;
+      P.param.row(w) = P.param.row(v);
+      P.mesh.vertices.row(w) = P.mesh.vertices.row(v);
+      if (warm) P.flat.row(w) = P.flat.row(v);
+      Tags t = i == 0 ? bp.tags[v] : Tags{};
+      t.push_back(tb);
+      bp.tags.push_back(t);
+      bp.tags[v].push_back(ta);
+    }
+    bp.tags[apex].push_back(ta), bp.tags[apex].push_back(tb);
+    for (int f = 0; f < nf; ++f) {
+      if (parent[f] < 0 || find(f) != side) continue;
+      for (int e = 0; e < 3; ++e)
+        if (auto it = dup.find(P.mesh.faces(f, e)); it != dup.end()) P.mesh.faces(f, e) = it->second;
+    }
+    names.push_back(ta), names.push_back(tb);
+    P.darts.push_back({name, P.param(start, 0), 0, 0});
+    return true;
   }
 
   // Grain along +y: the pattern turned so the cloth's vertical (V) runs up.

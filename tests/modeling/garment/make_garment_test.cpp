@@ -92,24 +92,32 @@ TEST(MakeGarment, darts_open_where_the_bodice_needs_them) {
   EXPECT_GT(plain_front.strain.rms, front.strain.rms);
 }
 
-TEST(MakeGarment, sewn_seams_agree_with_their_shared_3d_length) {
+TEST(MakeGarment, sewn_seams_are_equal_on_the_patterns_within_1_mm) {
   const Garment& g = dress();
   EXPECT_GE(g.seams.size(), 10u);
   for (const auto& s : g.seams) {
-    // Both sides come from the same points on the cloth surface; on the
-    // patterns they differ only by the flattening's strain along the edge.
+    // Both sides come from the same points on the cloth surface, and the
+    // flattening keeps every seam's 3D length, so they are equal by construction.
     const double mean = 0.5 * (s.length_a + s.length_b);
     EXPECT_GT(mean, 20) << s.piece_a << "." << s.segment_a;
-    EXPECT_LT(std::abs(s.length_a - s.length_b), 0.04 * mean) << s.piece_a << "." << s.segment_a;
+    EXPECT_LT(std::abs(s.length_a - s.length_b), 1.0) << s.piece_a << "." << s.segment_a;
   }
-  // The bodice's side seams: within 1 mm (the target, which the more
-  // strained yoke, skirt-side and waist seams do not all meet yet; see
-  // bench_garment).
-  for (const auto& s : g.seams) {
-    if (s.piece_a == "bodice_front" && s.segment_a.rfind("side", 0) == 0) {
-      EXPECT_LT(std::abs(s.length_a - s.length_b), 1.0) << s.piece_a << "." << s.segment_a;
-    }
-  }
+  // And each side is its 3D length.
+  for (const auto& p : g.pieces)
+    for (const auto& seg : p.segments)
+      if (seg.vertices.size() >= 2)
+        EXPECT_NEAR(seg.length_2d, seg.length_3d, 0.01) << p.name << "." << seg.name;
+}
+
+TEST(MakeGarment, armhole_stays_above_the_bust_row) {
+  // An armhole asked to drop deep below the armpit would cut the sides away at
+  // the bust level (as on surrogate bodies whose bust lies just under the
+  // armpit); it stops above the bust row, so the bust girth is still right.
+  const Garment g = make_garment(test::garment_test_body(),
+                                 {.type = GarmentType::bodice, .armhole_drop_mm = 80});
+  ASSERT_FALSE(g.girths.empty());
+  EXPECT_EQ(g.girths[0].level, "bust");
+  EXPECT_NEAR(g.girths[0].garment, g.girths[0].body + g.girths[0].ease, 2.0);
 }
 
 TEST(MakeGarment, cut_line_lies_outside_the_sew_line_by_the_seam_allowance) {
