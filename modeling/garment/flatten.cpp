@@ -78,63 +78,85 @@ FlattenResult flatten_piece(const TriMesh& mesh, const Points2& initial,
       w[f][e] = edge_faces[{std::min(a, b), std::max(a, b)}] == 1 ? opts.boundary_weight : 1.0;
     }
   // Global step matrix: sum of w (u_a - u_b)^2, vertex 0 held where it is.
-  std::vector<Eigen::Triplet<double>> trips;
-  for (int f = 0; f < nf; ++f)
-    for (int e = 0; e < 3; ++e) {
-      const int a = mesh.faces(f, e), b = mesh.faces(f, (e + 1) % 3);
-      const double we = w[f][e];
-      trips.emplace_back(a, a, we), trips.emplace_back(b, b, we);
-      trips.emplace_back(a, b, -we), trips.emplace_back(b, a, -we);
-    }
-  trips.emplace_back(0, 0, 1e8);  // anchors the translation
-  Eigen::SparseMatrix<double> L(nv, nv);
-  L.setFromTriplets(trips.begin(), trips.end());
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(L);
-  if (solver.info() != Eigen::Success)
-    throw SolverError("flattening: the ARAP system could not be factored");
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver;
+  auto factor = [&]() {
+    std::vector<Eigen::Triplet<double>> trips;
+    for (int f = 0; f < nf; ++f)
+      for (int e = 0; e < 3; ++e) {
+        const int a = mesh.faces(f, e), b = mesh.faces(f, (e + 1) % 3);
+        const double we = w[f][e];
+        trips.emplace_back(a, a, we), trips.emplace_back(b, b, we);
+        trips.emplace_back(a, b, -we), trips.emplace_back(b, a, -we);
+      }
+    trips.emplace_back(0, 0, 1e8);  // anchors the translation
+    Eigen::SparseMatrix<double> L(nv, nv);
+    L.setFromTriplets(trips.begin(), trips.end());
+    solver.compute(L);
+    if (solver.info() != Eigen::Success)
+      throw SolverError("flattening: the ARAP system could not be factored");
+  };
 
   FlattenResult out;
   out.uv = initial;
   std::vector<Eigen::Matrix2d> rot(nf);
-  double prev_energy = 1e300;
-  for (int it = 0; it < opts.iterations; ++it) {
-    // Local step: the best rotation of each flat triangle onto the current map.
-    double energy = 0;
-    for (int f = 0; f < nf; ++f) {
-      Eigen::Matrix2d S = Eigen::Matrix2d::Zero();
-      for (int e = 0; e < 3; ++e) {
-        const int a = mesh.faces(f, e), b = mesh.faces(f, (e + 1) % 3);
-        const Vec2 x = local[f][e] - local[f][(e + 1) % 3];
-        const Vec2 u = (out.uv.row(a) - out.uv.row(b)).transpose();
-        S += w[f][e] * u * x.transpose();
-      }
-      // The rotation closest to S (2 x 2 polar decomposition in closed form).
-      const double theta = std::atan2(S(1, 0) - S(0, 1), S(0, 0) + S(1, 1));
-      Eigen::Matrix2d R;
-      R << std::cos(theta), -std::sin(theta), std::sin(theta), std::cos(theta);
-      rot[f] = R;
-      for (int e = 0; e < 3; ++e) {
-        const int a = mesh.faces(f, e), b = mesh.faces(f, (e + 1) % 3);
-        const Vec2 x = local[f][e] - local[f][(e + 1) % 3];
-        energy += w[f][e] * ((out.uv.row(a) - out.uv.row(b)).transpose() - R * x).squaredNorm();
-      }
+  for (int round = 0; round <= opts.minimax_rounds; ++round) {
+    if (round > 0) {
+      // Towards the smallest largest strain (iteratively reweighted least
+      // squares): an edge's weight grows with its strain over the target.
+      double worst = 0;
+      for (int f = 0; f < nf; ++f)
+        for (int e = 0; e < 3; ++e) {
+          const int a = mesh.faces(f, e), b = mesh.faces(f, (e + 1) % 3);
+          const double l3 = (local[f][e] - local[f][(e + 1) % 3]).norm();
+          const double eps = std::abs((out.uv.row(a) - out.uv.row(b)).norm() / l3 - 1);
+          worst = std::max(worst, eps);
+          const double r = eps / opts.minimax_target;
+          w[f][e] *= std::min(1 + r * r, 10.0);
+        }
+      if (worst <= opts.minimax_target) break;
     }
-    out.iterations = it + 1;
-    if (std::abs(prev_energy - energy) <= opts.tolerance * std::max(energy, 1e-12)) break;
-    prev_energy = energy;
-    // Global step.
-    Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(nv, 2);
-    for (int f = 0; f < nf; ++f)
-      for (int e = 0; e < 3; ++e) {
-        const int a = mesh.faces(f, e), b = mesh.faces(f, (e + 1) % 3);
-        const Vec2 d = w[f][e] * (rot[f] * (local[f][e] - local[f][(e + 1) % 3]));
-        rhs.row(a) += d.transpose();
-        rhs.row(b) -= d.transpose();
+    factor();
+    double prev_energy = 1e300;
+    const int iterations = round == 0 ? opts.iterations : opts.minimax_iterations;
+    for (int it = 0; it < iterations; ++it) {
+      // Local step: the best rotation of each flat triangle onto the current map.
+      double energy = 0;
+      for (int f = 0; f < nf; ++f) {
+        Eigen::Matrix2d S = Eigen::Matrix2d::Zero();
+        for (int e = 0; e < 3; ++e) {
+          const int a = mesh.faces(f, e), b = mesh.faces(f, (e + 1) % 3);
+          const Vec2 x = local[f][e] - local[f][(e + 1) % 3];
+          const Vec2 u = (out.uv.row(a) - out.uv.row(b)).transpose();
+          S += w[f][e] * u * x.transpose();
+        }
+        // The rotation closest to S (2 x 2 polar decomposition in closed form).
+        const double theta = std::atan2(S(1, 0) - S(0, 1), S(0, 0) + S(1, 1));
+        Eigen::Matrix2d R;
+        R << std::cos(theta), -std::sin(theta), std::sin(theta), std::cos(theta);
+        rot[f] = R;
+        for (int e = 0; e < 3; ++e) {
+          const int a = mesh.faces(f, e), b = mesh.faces(f, (e + 1) % 3);
+          const Vec2 x = local[f][e] - local[f][(e + 1) % 3];
+          energy += w[f][e] * ((out.uv.row(a) - out.uv.row(b)).transpose() - R * x).squaredNorm();
+        }
       }
-    rhs.row(0) += 1e8 * out.uv.row(0);
-    const Eigen::MatrixXd sol = solver.solve(rhs);
-    if (solver.info() != Eigen::Success) throw SolverError("flattening: the ARAP solve failed");
-    out.uv = sol;
+      out.iterations += 1;
+      if (std::abs(prev_energy - energy) <= opts.tolerance * std::max(energy, 1e-12)) break;
+      prev_energy = energy;
+      // Global step.
+      Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(nv, 2);
+      for (int f = 0; f < nf; ++f)
+        for (int e = 0; e < 3; ++e) {
+          const int a = mesh.faces(f, e), b = mesh.faces(f, (e + 1) % 3);
+          const Vec2 d = w[f][e] * (rot[f] * (local[f][e] - local[f][(e + 1) % 3]));
+          rhs.row(a) += d.transpose();
+          rhs.row(b) -= d.transpose();
+        }
+      rhs.row(0) += 1e8 * out.uv.row(0);
+      const Eigen::MatrixXd sol = solver.solve(rhs);
+      if (solver.info() != Eigen::Success) throw SolverError("flattening: the ARAP solve failed");
+      out.uv = sol;
+    }
   }
   // Seam lengths: min (u - u0)' L (u - u0) subject to len_s(u) = length_s, by
   // Newton steps on the linearised lengths: with G_s the gradient of len_s,
