@@ -70,6 +70,7 @@ target_link_libraries(crash_test PRIVATE sartor_test_helpers sartor_db GTest::gt
 add_dependencies(crash_test sartor)
 gtest_discover_tests(crash_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 LABELS slow)
 target_compile_definitions(view_test PRIVATE SARTOR_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+target_compile_definitions(garment_test PRIVATE SARTOR_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 if(SARTOR_BUILD_BENCHMARKS)
   foreach(b bench_synth bench_scan_prep bench_scan bench_surrogate bench_db bench_garment)

@@ -64,6 +64,53 @@ TEST(FlattenPiece, a_spherical_cap_cannot_flatten_without_strain) {
   EXPECT_EQ(f.strain.folded, 0);
 }
 
+TEST(FlattenPiece, length_constraints_hold_exactly_on_a_doubly_curved_patch) {
+  const double R = 120;
+  Patch p = grid_patch(21, 21, 6, 6, [&](double u, double v) {
+    const double x = u - 60, y = v - 60;
+    return Vec3(x, y, std::sqrt(R * R - x * x - y * y));
+  });
+  // The bottom and left edges of the cap, each asked for its 3D length; the
+  // top edge asked for 5% more than its 3D length.
+  auto chain = [&](int first, int step, double scale) {
+    LengthConstraint c;
+    double l3 = 0;
+    for (int i = 0; i + 1 < 21; ++i) {
+      const int a = first + i * step, b = first + (i + 1) * step;
+      c.edges.push_back({a, b});
+      l3 += (p.mesh.vertices.row(a) - p.mesh.vertices.row(b)).norm();
+    }
+    c.length_mm = scale * l3;
+    return c;
+  };
+  const std::vector<LengthConstraint> lengths{chain(0, 1, 1.0), chain(0, 21, 1.0),
+                                              chain(20 * 21, 1, 1.05)};
+  auto length_2d = [&](const Points2& uv, const LengthConstraint& c) {
+    double l = 0;
+    for (const auto& [a, b] : c.edges) l += (uv.row(a) - uv.row(b)).norm();
+    return l;
+  };
+  const FlattenResult plain = flatten_piece(p.mesh, p.uv, {.minimax_rounds = 0});
+  const FlattenResult held = flatten_piece(p.mesh, p.uv, {.minimax_rounds = 0}, lengths);
+  for (const auto& c : lengths) EXPECT_NEAR(length_2d(held.uv, c), c.length_mm, 1e-3);
+  EXPECT_LT(held.length_error_mm, 1e-3);
+  // Without the constraints the stretched top edge is far from its target.
+  EXPECT_GT(std::abs(length_2d(plain.uv, lengths[2]) - lengths[2].length_mm), 5.0);
+  EXPECT_EQ(held.strain.folded, 0);
+}
+
+TEST(FlattenPiece, reweighting_lowers_the_largest_strain) {
+  const double R = 150;
+  Patch p = grid_patch(21, 21, 6, 6, [&](double u, double v) {
+    const double x = u - 60, y = v - 60;
+    return Vec3(x, y, std::sqrt(R * R - x * x - y * y));
+  });
+  const FlattenResult plain = flatten_piece(p.mesh, p.uv, {.minimax_rounds = 0});
+  const FlattenResult minimax = flatten_piece(p.mesh, p.uv, {.minimax_rounds = 3});
+  EXPECT_LT(minimax.strain.max, 0.9 * plain.strain.max);
+  EXPECT_EQ(minimax.strain.folded, 0);
+}
+
 TEST(MeshSliceGirth, cylinder_slice_is_its_polygon_perimeter) {
   const TriMesh c = test::cylinder(100, 200, 64, 10, false);
   const double polygon = 64 * 2 * 100 * std::sin(M_PI / 64);

@@ -7,6 +7,7 @@
 
 #include "modeling/body/measure.h"
 #include "modeling/core/errors.h"
+#include "modeling/io/model_io.h"
 #include "tests/helpers.h"
 #include "tests/modeling/garment/garment_fixture.h"
 
@@ -67,10 +68,36 @@ TEST(MakeGarment, patterns_are_unfolded_and_close_to_their_3d_pieces) {
     EXPECT_EQ(p.flat.rows(), p.mesh.vertices.rows());
     EXPECT_GE(p.flat.minCoeff(), -1e-9) << p.name;  // laid out from the origin
   }
-  // The front skirt is nearly developable once its darts are in.
-  const GarmentPiece& sf = piece(dress(), "skirt_front");
-  EXPECT_LE(sf.strain.rms, 0.01);
-  EXPECT_LE(sf.strain.area_change, 0.01);
+  // The skirt pieces meet the flattening figures once their darts are
+  // in: edge strain RMS <= 1%, max <= 3%, area change <= 1%, recomputed here
+  // edge by edge from the 3D and 2D meshes.
+  for (const char* name : {"skirt_front", "skirt_back"}) {
+    const GarmentPiece& p = piece(dress(), name);
+    const FlattenStrain s = flatten_strain(p.mesh, p.flat);
+    EXPECT_LE(s.rms, 0.01) << name;
+    EXPECT_LE(s.max, 0.03) << name;
+    EXPECT_LE(s.area_change, 0.01) << name;
+  }
+  // The bodice front and back do not yet (see bench_garment and README): their
+  // tops wrap over the shoulders to the neck; bounds against regressions.
+  for (const char* name : {"bodice_front", "bodice_back"}) {
+    const GarmentPiece& p = piece(dress(), name);
+    EXPECT_LE(p.strain.rms, 0.03) << name;
+    EXPECT_LE(p.strain.area_change, 0.02) << name;
+  }
+}
+
+TEST(MakeGarment, automatic_darts_lower_the_strain_where_planned_darts_are_not_enough) {
+  const GarmentPiece& with = piece(dress(), "bodice_front");
+  GarmentOptions o{.type = GarmentType::dress};
+  o.max_auto_darts = 0;
+  const Garment plain = make_garment(test::garment_test_body(), o);
+  const GarmentPiece& without = piece(plain, "bodice_front");
+  int automatic = 0;
+  for (const auto& d : with.darts) automatic += d.name.rfind("dart_auto_", 0) == 0;
+  for (const auto& d : without.darts) EXPECT_EQ(d.name.rfind("dart_auto_", 0), std::string::npos);
+  ASSERT_GE(automatic, 2);
+  EXPECT_LT(with.strain.rms, 0.95 * without.strain.rms);
 }
 
 TEST(MakeGarment, darts_open_where_the_bodice_needs_them) {
@@ -110,14 +137,17 @@ TEST(MakeGarment, sewn_seams_are_equal_on_the_patterns_within_1_mm) {
 }
 
 TEST(MakeGarment, armhole_stays_above_the_bust_row) {
-  // An armhole asked to drop deep below the armpit would cut the sides away at
-  // the bust level (as on surrogate bodies whose bust lies just under the
-  // armpit); it stops above the bust row, so the bust girth is still right.
-  const Garment g = make_garment(test::garment_test_body(),
-                                 {.type = GarmentType::bodice, .armhole_drop_mm = 80});
-  ASSERT_FALSE(g.girths.empty());
-  EXPECT_EQ(g.girths[0].level, "bust");
-  EXPECT_NEAR(g.girths[0].garment, g.girths[0].body + g.girths[0].ease, 2.0);
+  // A made-to-measure body (sartor generate from a surrogate trained on 57
+  // scanned bodies; bust 880, waist 700, hip 960, stature 1600) whose bust row
+  // lies 9 mm under the armpit: an armhole cut the default 20 mm under the
+  // armpit took the garment's sides away at the bust level, and the bust girth
+  // came out 10.5 mm short of body + ease.
+  const FeatureModel body = read_model(std::string(SARTOR_TEST_SOURCE_DIR) +
+                                       "/modeling/garment/data/bust_under_armpit.model.json");
+  const Garment g = make_garment(body, {.type = GarmentType::dress});
+  ASSERT_EQ(g.girths.size(), 3u);
+  for (const auto& c : g.girths)
+    EXPECT_NEAR(c.garment, c.body + c.ease, 2.0) << c.level;
 }
 
 TEST(MakeGarment, cut_line_lies_outside_the_sew_line_by_the_seam_allowance) {
