@@ -46,6 +46,7 @@ int main(int argc, char** argv) {
   std::vector<double> girth_err, seam_err, rms, maxs, area, secs, cpu;
   int garments = 0, failed = 0, pieces_over = 0, pieces = 0;
   std::vector<std::pair<std::string, std::array<double, 3>>> piece_strain;
+  std::map<std::string, int> darts;  // per piece name, summed over garments
   for (Sex sex : {Sex::female, Sex::male}) {
     const auto people = sample_people(builtin_population(), sex, per_sex, seed);
     for (std::size_t i = 0; i < people.size(); ++i) {
@@ -60,12 +61,13 @@ int main(int argc, char** argv) {
           for (const auto& c : g.girths) girth_err.push_back(std::abs(c.garment - c.body - c.ease));
           for (const auto& s : g.seams) seam_err.push_back(std::abs(s.length_a - s.length_b));
           for (const auto& p : g.pieces) {
-            rms.push_back(p.strain.rms), maxs.push_back(p.strain.max),
-                area.push_back(p.strain.area_change);
+            // Recomputed here, edge by edge, from the piece's 3D mesh and its pattern.
+            const FlattenStrain st = flatten_strain(p.mesh, p.flat);
+            rms.push_back(st.rms), maxs.push_back(st.max), area.push_back(st.area_change);
             ++pieces;
-            piece_strain.push_back({p.name, {p.strain.rms, p.strain.max, p.strain.area_change}});
-            if (p.strain.rms > 0.01 || p.strain.max > 0.03 || p.strain.area_change > 0.01)
-              ++pieces_over;
+            piece_strain.push_back({p.name, {st.rms, st.max, st.area_change}});
+            darts[p.name] += int(p.darts.size());
+            if (st.rms > 0.01 || st.max > 0.03 || st.area_change > 0.01) ++pieces_over;
           }
           if (verbose)
             fmt::print("{} {} {}\n{}", sex == Sex::female ? "female" : "male", i, to_string(type),
@@ -104,6 +106,10 @@ int main(int argc, char** argv) {
       "time per garment: median {:.3f} s, max {:.3f} s wall; median {:.3f} s, max {:.3f} s CPU\n",
       quantile(secs, 0.5), secs.empty() ? NAN : *std::max_element(secs.begin(), secs.end()),
       quantile(cpu, 0.5), cpu.empty() ? NAN : *std::max_element(cpu.begin(), cpu.end()));
+  fmt::print("garments within 2 s: {} of {} wall, {} of {} CPU\n",
+             std::count_if(secs.begin(), secs.end(), [](double t) { return t <= 2.0; }),
+             secs.size(), std::count_if(cpu.begin(), cpu.end(), [](double t) { return t <= 2.0; }),
+             cpu.size());
   // Per type and piece: how often each target is met.
   std::map<std::string, std::array<int, 4>> per_piece;  // pieces, rms ok, max ok, area ok
   for (const auto& [name, s] : piece_strain) {
@@ -112,7 +118,9 @@ int main(int argc, char** argv) {
     c[1] += s[0] <= 0.01, c[2] += s[1] <= 0.03, c[3] += s[2] <= 0.01;
   }
   for (const auto& [name, c] : per_piece)
-    fmt::print("  {:<16} rms<=1%: {:>3}/{:<3} max<=3%: {:>3}/{:<3} area<=1%: {:>3}/{:<3}\n", name,
-               c[1], c[0], c[2], c[0], c[3], c[0]);
+    fmt::print(
+        "  {:<16} rms<=1%: {:>3}/{:<3} max<=3%: {:>3}/{:<3} area<=1%: {:>3}/{:<3} darts: {:.1f} "
+        "a piece\n",
+        name, c[1], c[0], c[2], c[0], c[3], c[0], double(darts[name]) / c[0]);
   return failed ? 1 : 0;
 }
