@@ -883,7 +883,9 @@ class GarmentBuilder {
     };
     flatten_now();
     for (const auto& pair : spec.darts) {
-      if (P.strain.max <= opts_.strain_limit && P.strain.rms <= opts_.strain_rms_limit) break;
+      if (P.strain.max <= opts_.strain_limit && P.strain.rms <= opts_.strain_rms_limit &&
+          P.strain.area_change <= opts_.area_change_limit)
+        break;
       if (dart_line(P, pair[0]).empty() || dart_line(P, pair[1]).empty()) continue;
       for (const auto& d : pair) cut_dart(bp, d, names);
       flatten_now();
@@ -896,14 +898,16 @@ class GarmentBuilder {
     // more are tried.
     for (int k = 0; k < opts_.max_auto_darts; ++k) {
       const bool rms_over = P.strain.rms > opts_.strain_rms_limit,
-                 max_over = P.strain.max > opts_.strain_limit;
-      if (!rms_over && !max_over) break;
+                 max_over = P.strain.max > opts_.strain_limit,
+                 area_over = P.strain.area_change > opts_.area_change_limit;
+      if (!rms_over && !max_over && !area_over) break;
       const BuiltPiece before = bp;
       const std::vector<std::string> names_before = names;
       if (!auto_dart(bp, spec, names)) break;
       flatten_now();
       const bool better = (rms_over && P.strain.rms < 0.95 * before.piece.strain.rms) ||
-                          (max_over && P.strain.max < 0.95 * before.piece.strain.max);
+                          (max_over && P.strain.max < 0.95 * before.piece.strain.max) ||
+                          (area_over && P.strain.area_change < 0.95 * before.piece.strain.area_change);
       if (!better) {
         bp = before, names = names_before;
         break;
@@ -1405,7 +1409,8 @@ void validate(const GarmentOptions& o) {
   need(o.front_neck_drop_mm >= 0 && o.front_neck_drop_mm <= 120, "0 <= front_neck_drop <= 120 mm");
   need(o.back_neck_drop_mm >= 0 && o.back_neck_drop_mm <= 60, "0 <= back_neck_drop <= 60 mm");
   need(o.skirt_length_mm >= 0, "skirt_length >= 0 mm");
-  need(o.strain_limit > 0 && o.strain_rms_limit > 0, "strain limits > 0");
+  need(o.strain_limit > 0 && o.strain_rms_limit > 0 && o.area_change_limit > 0, "strain limits > 0");
+  need(o.max_auto_darts >= 0 && o.max_auto_darts <= 20, "0 <= max_auto_darts <= 20");
   need(o.flatten.iterations >= 1, "flatten.iterations >= 1");
 }
 

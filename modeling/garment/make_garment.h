@@ -48,6 +48,7 @@ struct GarmentOptions {
   int surface_smoothing = 10;      ///< umbrella steps along the cloth's columns (0: none)
   double strain_limit = 0.03;      ///< largest edge strain a pattern may have before a dart is cut
   double strain_rms_limit = 0.01;  ///< RMS edge strain a pattern may have before a dart is cut
+  double area_change_limit = 0.01;  ///< area change a pattern may have before a dart is cut
   int max_auto_darts = 6;  ///< slits cut automatically towards the most strained vertex (pairs on
                            ///< symmetric pieces) when the planned darts are not enough
   TriangulateOptions triangulate{};

@@ -112,7 +112,8 @@ TEST(MakeGarment, darts_open_where_the_bodice_needs_them) {
   EXPECT_GT(front.darts[1].intake_mm, 5.0);
   // Without them the front would strain more.
   GarmentOptions no_darts{.type = GarmentType::bodice};
-  no_darts.strain_limit = 10, no_darts.strain_rms_limit = 10;  // never over the limit: no darts cut
+  no_darts.strain_limit = 10, no_darts.strain_rms_limit = 10,
+  no_darts.area_change_limit = 10;  // never over a limit: no darts cut
   const Garment plain = make_garment(test::garment_test_body(), no_darts);
   const GarmentPiece& plain_front = piece(plain, "bodice_front");
   EXPECT_TRUE(plain_front.darts.empty());
