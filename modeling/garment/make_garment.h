@@ -57,9 +57,10 @@ struct GarmentOptions {
 
 /// A dart: a slit from a piece's edge to an apex, opened by the flattening.
 struct Dart {
-  std::string name;  ///< e.g. "front_dart_left"
-  double column_mm =
-      0;  ///< U (mm) of its column in the parameter plane; for a dart along a row, U of its edge
+  std::string name;  ///< e.g. "dart_left", or "dart_auto_7" for an automatic one
+  /// U (mm) of its column in the parameter plane; for a dart along a row or an
+  /// automatic dart (a slit along mesh edges), U of its edge vertex
+  double column_mm = 0;
   double intake_mm = 0;  ///< width of the opening at the edge in 2D
   double length_mm = 0;  ///< edge to apex in 3D
 };
