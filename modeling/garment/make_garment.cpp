@@ -1063,9 +1063,7 @@ class GarmentBuilder {
   bool auto_dart(BuiltPiece& bp, const PieceSpec& spec, std::vector<std::string>& names) {
     GarmentPiece& P = bp.piece;
     const int nv = int(P.mesh.vertices.rows());
-    std::vector<char> on_boundary(nv, 0);
-    for (int v : boundary_loop(P.mesh.faces, nv, P.mesh.faces(0, 0))) on_boundary[v] = 1;
-    // The boundary loop may not start on vertex faces(0,0)'s loop; mark every open edge.
+    std::vector<char> on_boundary(nv, 0);  // ends of open edges (darts cut so far included)
     {
       std::map<std::pair<int, int>, int> count;
       for (int f = 0; f < P.mesh.faces.rows(); ++f)
