@@ -46,8 +46,7 @@ FlattenStrain flatten_strain(const TriMesh& mesh, const Points2& uv) {
   return s;
 }
 
-FlattenResult flatten_piece(const TriMesh& mesh, const Points2& initial,
-                            const FlattenOptions& opts,
+FlattenResult flatten_piece(const TriMesh& mesh, const Points2& initial, const FlattenOptions& opts,
                             const std::vector<LengthConstraint>& lengths) {
   const int nv = int(mesh.vertices.rows()), nf = int(mesh.faces.rows());
   SARTOR_ASSERT(initial.rows() == nv);

@@ -16,9 +16,9 @@ struct FlattenOptions {
   double boundary_weight =
       100;                  ///< weight of boundary edges against interior ones (keeps seam lengths)
   double tolerance = 1e-6;  ///< stop when the energy changes by less than this fraction
-  int minimax_rounds = 3;         ///< reweighting rounds against the largest edge strain (0: plain ARAP)
-  double minimax_target = 0.02;   ///< edge strain above which a round raises an edge's weight
-  int minimax_iterations = 20;    ///< local-global iterations per reweighting round
+  int minimax_rounds = 3;   ///< reweighting rounds against the largest edge strain (0: plain ARAP)
+  double minimax_target = 0.02;  ///< edge strain above which a round raises an edge's weight
+  int minimax_iterations = 20;   ///< local-global iterations per reweighting round
 };
 
 /// How well a pattern keeps the lengths and area of its 3D piece.

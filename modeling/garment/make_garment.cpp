@@ -905,9 +905,10 @@ class GarmentBuilder {
       const std::vector<std::string> names_before = names;
       if (!auto_dart(bp, spec, names)) break;
       flatten_now();
-      const bool better = (rms_over && P.strain.rms < 0.95 * before.piece.strain.rms) ||
-                          (max_over && P.strain.max < 0.95 * before.piece.strain.max) ||
-                          (area_over && P.strain.area_change < 0.95 * before.piece.strain.area_change);
+      const bool better =
+          (rms_over && P.strain.rms < 0.95 * before.piece.strain.rms) ||
+          (max_over && P.strain.max < 0.95 * before.piece.strain.max) ||
+          (area_over && P.strain.area_change < 0.95 * before.piece.strain.area_change);
       if (!better) {
         bp = before, names = names_before;
         break;
@@ -1119,8 +1120,8 @@ class GarmentBuilder {
       int best = -1;
       for (int v = 0; v < nv; ++v)
         if (depth[v] >= min_depth && v != apex &&
-            (best < 0 || (P.param.row(v).transpose() - m).norm() <
-                             (P.param.row(best).transpose() - m).norm()))
+            (best < 0 ||
+             (P.param.row(v).transpose() - m).norm() < (P.param.row(best).transpose() - m).norm()))
           best = v;
       if (best >= 0 && (P.param.row(best).transpose() - m).norm() > 0.5 * S_.cs &&
           std::abs(P.param(apex, 0) - spec.centre_u) > S_.cs)
@@ -1240,7 +1241,8 @@ class GarmentBuilder {
     for (int f = 0; f < nf; ++f) {
       if (parent[f] < 0 || find(f) != side) continue;
       for (int e = 0; e < 3; ++e)
-        if (auto it = dup.find(P.mesh.faces(f, e)); it != dup.end()) P.mesh.faces(f, e) = it->second;
+        if (auto it = dup.find(P.mesh.faces(f, e)); it != dup.end())
+          P.mesh.faces(f, e) = it->second;
     }
     names.push_back(ta), names.push_back(tb);
     P.darts.push_back({name, P.param(start, 0), 0, 0});
@@ -1407,7 +1409,8 @@ void validate(const GarmentOptions& o) {
   need(o.front_neck_drop_mm >= 0 && o.front_neck_drop_mm <= 120, "0 <= front_neck_drop <= 120 mm");
   need(o.back_neck_drop_mm >= 0 && o.back_neck_drop_mm <= 60, "0 <= back_neck_drop <= 60 mm");
   need(o.skirt_length_mm >= 0, "skirt_length >= 0 mm");
-  need(o.strain_limit > 0 && o.strain_rms_limit > 0 && o.area_change_limit > 0, "strain limits > 0");
+  need(o.strain_limit > 0 && o.strain_rms_limit > 0 && o.area_change_limit > 0,
+       "strain limits > 0");
   need(o.max_auto_darts >= 0 && o.max_auto_darts <= 20, "0 <= max_auto_darts <= 20");
   need(o.flatten.iterations >= 1, "flatten.iterations >= 1");
 }

@@ -38,16 +38,16 @@ struct Ease {
 struct GarmentOptions {
   GarmentType type = GarmentType::bodice;
   Ease ease{};
-  double seam_allowance_mm = 10;   ///< cut line outside the sew line, mm
-  double grid_spacing_mm = 12;     ///< interior point spacing of the triangulation, mm
-  double armhole_drop_mm = 20;     ///< garment armhole below the body's armpit, mm (less where
-                                   ///< the bust row lies closer under the armpit)
-  double front_neck_drop_mm = 10;  ///< front neckline below the front neck point, mm
-  double back_neck_drop_mm = 4;    ///< back neckline below the cervicale, mm
-  double skirt_length_mm = 0;      ///< waist to hem; 0: half-way between crotch and knee
-  int surface_smoothing = 10;      ///< umbrella steps along the cloth's columns (0: none)
-  double strain_limit = 0.03;      ///< largest edge strain a pattern may have before a dart is cut
-  double strain_rms_limit = 0.01;  ///< RMS edge strain a pattern may have before a dart is cut
+  double seam_allowance_mm = 10;    ///< cut line outside the sew line, mm
+  double grid_spacing_mm = 12;      ///< interior point spacing of the triangulation, mm
+  double armhole_drop_mm = 20;      ///< garment armhole below the body's armpit, mm (less where
+                                    ///< the bust row lies closer under the armpit)
+  double front_neck_drop_mm = 10;   ///< front neckline below the front neck point, mm
+  double back_neck_drop_mm = 4;     ///< back neckline below the cervicale, mm
+  double skirt_length_mm = 0;       ///< waist to hem; 0: half-way between crotch and knee
+  int surface_smoothing = 10;       ///< umbrella steps along the cloth's columns (0: none)
+  double strain_limit = 0.03;       ///< largest edge strain a pattern may have before a dart is cut
+  double strain_rms_limit = 0.01;   ///< RMS edge strain a pattern may have before a dart is cut
   double area_change_limit = 0.01;  ///< area change a pattern may have before a dart is cut
   int max_auto_darts = 6;  ///< slits cut automatically towards the most strained vertex (pairs on
                            ///< symmetric pieces) when the planned darts are not enough

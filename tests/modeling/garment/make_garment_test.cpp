@@ -147,8 +147,7 @@ TEST(MakeGarment, armhole_stays_above_the_bust_row) {
                                        "/modeling/garment/data/bust_under_armpit.model.json");
   const Garment g = make_garment(body, {.type = GarmentType::dress});
   ASSERT_EQ(g.girths.size(), 3u);
-  for (const auto& c : g.girths)
-    EXPECT_NEAR(c.garment, c.body + c.ease, 2.0) << c.level;
+  for (const auto& c : g.girths) EXPECT_NEAR(c.garment, c.body + c.ease, 2.0) << c.level;
 }
 
 TEST(MakeGarment, cut_line_lies_outside_the_sew_line_by_the_seam_allowance) {
