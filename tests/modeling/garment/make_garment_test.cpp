@@ -7,6 +7,7 @@
 
 #include "modeling/body/measure.h"
 #include "modeling/core/errors.h"
+#include "modeling/io/model_io.h"
 #include "tests/helpers.h"
 #include "tests/modeling/garment/garment_fixture.h"
 
@@ -67,10 +68,36 @@ TEST(MakeGarment, patterns_are_unfolded_and_close_to_their_3d_pieces) {
     EXPECT_EQ(p.flat.rows(), p.mesh.vertices.rows());
     EXPECT_GE(p.flat.minCoeff(), -1e-9) << p.name;  // laid out from the origin
   }
-  // The front skirt is nearly developable once its darts are in.
-  const GarmentPiece& sf = piece(dress(), "skirt_front");
-  EXPECT_LE(sf.strain.rms, 0.01);
-  EXPECT_LE(sf.strain.area_change, 0.01);
+  // The skirt pieces meet the flattening figures once their darts are
+  // in: edge strain RMS <= 1%, max <= 3%, area change <= 1%, recomputed here
+  // edge by edge from the 3D and 2D meshes.
+  for (const char* name : {"skirt_front", "skirt_back"}) {
+    const GarmentPiece& p = piece(dress(), name);
+    const FlattenStrain s = flatten_strain(p.mesh, p.flat);
+    EXPECT_LE(s.rms, 0.01) << name;
+    EXPECT_LE(s.max, 0.03) << name;
+    EXPECT_LE(s.area_change, 0.01) << name;
+  }
+  // The bodice front and back do not yet (see bench_garment and README): their
+  // tops wrap over the shoulders to the neck; bounds against regressions.
+  for (const char* name : {"bodice_front", "bodice_back"}) {
+    const GarmentPiece& p = piece(dress(), name);
+    EXPECT_LE(p.strain.rms, 0.03) << name;
+    EXPECT_LE(p.strain.area_change, 0.02) << name;
+  }
+}
+
+TEST(MakeGarment, automatic_darts_lower_the_strain_where_planned_darts_are_not_enough) {
+  const GarmentPiece& with = piece(dress(), "bodice_front");
+  GarmentOptions o{.type = GarmentType::dress};
+  o.max_auto_darts = 0;
+  const Garment plain = make_garment(test::garment_test_body(), o);
+  const GarmentPiece& without = piece(plain, "bodice_front");
+  int automatic = 0;
+  for (const auto& d : with.darts) automatic += d.name.rfind("dart_auto_", 0) == 0;
+  for (const auto& d : without.darts) EXPECT_EQ(d.name.rfind("dart_auto_", 0), std::string::npos);
+  ASSERT_GE(automatic, 2);
+  EXPECT_LT(with.strain.rms, 0.95 * without.strain.rms);
 }
 
 TEST(MakeGarment, darts_open_where_the_bodice_needs_them) {
@@ -85,31 +112,42 @@ TEST(MakeGarment, darts_open_where_the_bodice_needs_them) {
   EXPECT_GT(front.darts[1].intake_mm, 5.0);
   // Without them the front would strain more.
   GarmentOptions no_darts{.type = GarmentType::bodice};
-  no_darts.strain_limit = 10, no_darts.strain_rms_limit = 10;  // never over the limit: no darts cut
+  no_darts.strain_limit = 10, no_darts.strain_rms_limit = 10,
+  no_darts.area_change_limit = 10;  // never over a limit: no darts cut
   const Garment plain = make_garment(test::garment_test_body(), no_darts);
   const GarmentPiece& plain_front = piece(plain, "bodice_front");
   EXPECT_TRUE(plain_front.darts.empty());
   EXPECT_GT(plain_front.strain.rms, front.strain.rms);
 }
 
-TEST(MakeGarment, sewn_seams_agree_with_their_shared_3d_length) {
+TEST(MakeGarment, sewn_seams_are_equal_on_the_patterns_within_1_mm) {
   const Garment& g = dress();
   EXPECT_GE(g.seams.size(), 10u);
   for (const auto& s : g.seams) {
-    // Both sides come from the same points on the cloth surface; on the
-    // patterns they differ only by the flattening's strain along the edge.
+    // Both sides come from the same points on the cloth surface, and the
+    // flattening keeps every seam's 3D length, so they are equal by construction.
     const double mean = 0.5 * (s.length_a + s.length_b);
     EXPECT_GT(mean, 20) << s.piece_a << "." << s.segment_a;
-    EXPECT_LT(std::abs(s.length_a - s.length_b), 0.04 * mean) << s.piece_a << "." << s.segment_a;
+    EXPECT_LT(std::abs(s.length_a - s.length_b), 1.0) << s.piece_a << "." << s.segment_a;
   }
-  // The bodice's side seams: within 1 mm (the target, which the more
-  // strained yoke, skirt-side and waist seams do not all meet yet; see
-  // bench_garment).
-  for (const auto& s : g.seams) {
-    if (s.piece_a == "bodice_front" && s.segment_a.rfind("side", 0) == 0) {
-      EXPECT_LT(std::abs(s.length_a - s.length_b), 1.0) << s.piece_a << "." << s.segment_a;
-    }
-  }
+  // And each side is its 3D length.
+  for (const auto& p : g.pieces)
+    for (const auto& seg : p.segments)
+      if (seg.vertices.size() >= 2)
+        EXPECT_NEAR(seg.length_2d, seg.length_3d, 0.01) << p.name << "." << seg.name;
+}
+
+TEST(MakeGarment, armhole_stays_above_the_bust_row) {
+  // A made-to-measure body (sartor generate from a surrogate trained on 57
+  // scanned bodies; bust 880, waist 700, hip 960, stature 1600) whose bust row
+  // lies 9 mm under the armpit: an armhole cut the default 20 mm under the
+  // armpit took the garment's sides away at the bust level, and the bust girth
+  // came out 10.5 mm short of body + ease.
+  const FeatureModel body = read_model(std::string(SARTOR_TEST_SOURCE_DIR) +
+                                       "/modeling/garment/data/bust_under_armpit.model.json");
+  const Garment g = make_garment(body, {.type = GarmentType::dress});
+  ASSERT_EQ(g.girths.size(), 3u);
+  for (const auto& c : g.girths) EXPECT_NEAR(c.garment, c.body + c.ease, 2.0) << c.level;
 }
 
 TEST(MakeGarment, cut_line_lies_outside_the_sew_line_by_the_seam_allowance) {
