@@ -32,6 +32,10 @@ namespace {
 
 constexpr double kPi = M_PI;
 constexpr double kDeg = M_PI / 180.0;
+// Crotch-curve limits (mm): the deepest gluteal cleft at the hip's centre back,
+// and how far the crotch ring's front may reach past the hip's front.
+constexpr double kMaxCleft = 45;
+constexpr double kMaxCrotchFront = 40;
 
 // A smooth bump on a section's radius profile: r *= 1 + amp exp(-(d / width)^2),
 // d the angular distance to `at`.
@@ -282,7 +286,15 @@ struct Plan {
   double z_knee, z_ankle;
   TorsoSectionPlan hip, omph, waist, underbust, bust, armpit, across, acro, shoulder;
   double trunk_depth_factor = 1.0;  // depth of the untargeted trunk sections: vertical trunk girth
-  double crotch_pinch = 30;         // front and back radius of the crotch ring
+  // Crotch curve, the lever of the crotch length: one control over three ranges.
+  // Between crotch_pinch_min and the hip's back it is the front and back radius of
+  // the crotch ring (each kept behind the hip's); above that the crotch front
+  // reaches past the hip's front by the excess (a fuller lower abdomen and pubic
+  // region); below crotch_pinch_min the shortfall deepens the gluteal cleft at the
+  // hip's centre back (a tape on the centre line follows it; the girth, a convex
+  // hull, and the buttocks' protrusion do not change).
+  double crotch_pinch = 30;
+  double crotch_pinch_min = 15;
   double lobe_x = 90, lobe_y = 85;  // crotch ring: the two thigh lobes' half-axes
   double thigh_g, lower_thigh_g, mid_thigh_g, knee_g, calf_g, ankle_g;
   double neck_base_g, neck_base_b, neck_g, head_g, head_len, head_br;
@@ -365,6 +377,7 @@ Plan initial_plan(const Person& p, const SynthesisOptions& opts) {
   q.lobe_y = 0.23 * hipB;
   q.lobe_x = 0.8 * q.lobe_y;
   q.crotch_pinch = 0.7 * q.lobe_x;
+  q.crotch_pinch_min = 0.5 * q.lobe_x;
   q.neck_base_g = g("neckcircumferencebase", 0.23);
   q.neck_base_b = q.neck_base_g / kPi * 1.05;
   q.neck_g = g("neckcircumference", 0.20);
@@ -418,21 +431,31 @@ FeatureModel build_model(Plan& q) {
     t->depth_scale = std::sqrt(q.trunk_depth_factor);
   q.acro.depth_scale = q.trunk_depth_factor;
   torso_section("hip", q.hip, q.z_hip, true);
+  {
+    // Gluteal cleft: the centre-back key point between the buttock lobes moves in,
+    // at most a third of its radius (the lobes either side keep the hull).
+    Section& hip = sec("hip");
+    const double cleft = std::clamp(q.crotch_pinch_min - q.crotch_pinch, 0.0, kMaxCleft);
+    hip.radii[Kt / 2] -= std::min(cleft, hip.radii[Kt / 2] / 3);
+  }
   // Crotch ring: two thigh lobes touching at the centre (a tape around them
   // bridges the cleft), pinched at the centre front and back.
   {
     const Section& hip = sec("hip");
+    const double pinch = std::max(q.crotch_pinch, q.crotch_pinch_min);
     Eigen::VectorXd r(Kt);
     for (int k = 0; k < Kt; ++k) {
       const double th = 2 * kPi * k / Kt;
       const double s = std::abs(std::sin(th)), c = std::cos(th);
       const double t = 2 * s / q.lobe_y / (c * c / (q.lobe_x * q.lobe_x) + s * s / (q.lobe_y * q.lobe_y));
-      r[k] = std::max(t, std::min(q.crotch_pinch, 0.97 * hip.radii[k]));
+      r[k] = std::max(t, std::min(pinch, 0.97 * hip.radii[k]));
     }
-    // The buttocks stay the most posterior point and the front stays behind the
-    // hip's, whatever the crotch-length control asks of the pinch.
-    r[0] = std::min(q.crotch_pinch, hip.radii[0] - 2);
-    r[Kt / 2] = std::min(q.crotch_pinch, hip.radii[Kt / 2] - 3);
+    // The buttocks stay the most posterior point, whatever the crotch-length
+    // control asks of the pinch; past the hip's back its excess moves the front.
+    const double back_cap = hip.radii[Kt / 2] - 3;
+    const double front_extra = std::clamp(pinch - back_cap, 0.0, kMaxCrotchFront);
+    r[0] = std::min(pinch, hip.radii[0] - 2) + front_extra;
+    r[Kt / 2] = std::min(pinch, back_cap);
     sec("crotch") = make_section(Vec3(0, 0, q.z_crotch), Z, X, r);
     // A tight spline: between the pinch and the lobes a loose one overshoots
     // and loops about the centre.
@@ -762,7 +785,8 @@ SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& op
     const double x0 = c.var(q);
     const double band = c.slope == 1 && x0 > 100 ? 0.15 * x0 : 2.0 * std::abs(x0);
     c.lo = x0 - band, c.hi = x0 + band;
-    if (c.target == "crotch_length") c.lo = 0.5 * q.lobe_x, c.hi = 2.0 * q.lobe_x;
+    if (c.target == "crotch_length")
+      c.lo = q.crotch_pinch_min - kMaxCleft, c.hi = 2.0 * q.lobe_x + kMaxCrotchFront + 40;
     if (c.target == "vertical_trunk_girth") c.lo = 0.8, c.hi = 1.8;
   }
 
