@@ -4,10 +4,13 @@
 #include <fmt/core.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <functional>
 #include <tuple>
 
+#include "modeling/body/build_mesh.h"
+#include "modeling/body/check_mesh.h"
 #include "modeling/core/errors.h"
 #include "modeling/core/section_geometry.h"
 
@@ -36,6 +39,15 @@ constexpr double kDeg = M_PI / 180.0;
 // and how far the crotch ring's front may reach past the hip's front.
 constexpr double kMaxCleft = 45;
 constexpr double kMaxCrotchFront = 40;
+// Arms whose mesh still crosses the torso: rounds of moving the shoulder joints
+// out, the step (mm), and the outer iterations that meet the targets again.
+constexpr int kArmRounds = 6;
+constexpr double kArmStepMm = 3;
+constexpr int kArmRoundIterations = 4;
+// The range of the trunk-depth lever of the vertical trunk girth. Below 0.8 the
+// shallower shoulder rings let the arms cut into them; about a fifth of bodies need
+// more than 1.8 (the acromion ring, tilted through the neck base, takes it fully).
+constexpr double kMinTrunkDepth = 0.8, kMaxTrunkDepth = 2.4;
 
 // A smooth bump on a section's radius profile: r *= 1 + amp exp(-(d / width)^2),
 // d the angular distance to `at`.
@@ -726,6 +738,40 @@ double arm_penetration(const BodyRings& R, const Topology& topo, double z_axilla
   return worst;
 }
 
+// Pairs of faces, one on an arm and one on the torso, that intersect.
+int arm_torso_crossings(const TriMesh& mesh) {
+  static const auto groups = [] {
+    const BodyTemplate& tmpl = BodyTemplate::builtin();
+    const Topology& topo = tmpl.topology();
+    const int arm[2] = {topo.part("arm_left"), topo.part("arm_right")};
+    std::array<std::vector<int>, 2> g;  // torso faces, arm faces
+    const auto& src = tmpl.sources();
+    for (int f = 0; f < tmpl.faces().rows(); ++f) {
+      bool on_arm = false, on_torso = true;
+      for (int j = 0; j < 3; ++j) {
+        const auto& v = src[tmpl.faces()(f, j)];
+        on_arm |= v.part == arm[0] || v.part == arm[1];
+        on_torso &= v.part == 0 || v.seam >= 0;
+      }
+      if (on_arm) g[1].push_back(f);
+      else if (on_torso) g[0].push_back(f);
+    }
+    return g;
+  }();
+  auto count = [&](std::initializer_list<const std::vector<int>*> sets) {
+    TriMesh sub;
+    sub.vertices = mesh.vertices;
+    std::size_t n = 0;
+    for (const auto* s : sets) n += s->size();
+    sub.faces.resize(Eigen::Index(n), 3);
+    Eigen::Index i = 0;
+    for (const auto* s : sets)
+      for (int f : *s) sub.faces.row(i++) = mesh.faces.row(f);
+    return check_mesh(sub).self_intersections;
+  };
+  return count({&groups[0], &groups[1]}) - count({&groups[0]}) - count({&groups[1]});
+}
+
 struct Control {
   std::string target;
   std::function<double&(Plan&)> var;
@@ -787,63 +833,76 @@ SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& op
     c.lo = x0 - band, c.hi = x0 + band;
     if (c.target == "crotch_length")
       c.lo = q.crotch_pinch_min - kMaxCleft, c.hi = 2.0 * q.lobe_x + kMaxCrotchFront + 40;
-    if (c.target == "vertical_trunk_girth") c.lo = 0.8, c.hi = 1.8;
+    if (c.target == "vertical_trunk_girth") c.lo = kMinTrunkDepth, c.hi = kMaxTrunkDepth;
   }
 
   double last_pen = 1e18;
-  for (int it = 1; it <= opts.max_iterations; ++it) {
-    res.model = build_model(q);
-    // Soles on the floor: shift the evaluated rings (and the model) down.
-    BodyRings rings = evaluate_rings(res.model);
-    double zmin = 1e18;
-    for (const auto& part : rings.points)
-      for (const auto& ring : part) zmin = std::min(zmin, ring.col(2).minCoeff());
-    for (auto& sct : res.model.sections) sct.centre.z() -= zmin;
-    for (auto& part : rings.points)
-      for (auto& ring : part) ring.col(2).array() -= zmin;
-    for (auto& part : rings.frames)
-      for (auto& f : part) f.centre.z() -= zmin;
-    rings.seam.col(2).array() -= zmin;
-    for (auto& p : rings.poles) p.z() -= zmin;
-    res.measured = measure_rings(rings);
-    res.iterations = it;
-    // Arms must hang clear of the torso: move the shoulder joints out.
-    // (At most 60 mm out; a penetration the move does not cure is left to the
-    // mesh check rather than chased.)
-    double pen = arm_penetration(rings, builtin_topology(), q.z_axilla - zmin);
-    if (pen > 0 && q.joint_y_extra < 60 && pen < last_pen) {
-      last_pen = pen;
-      q.joint_y_extra = std::min(60.0, q.joint_y_extra + pen + 4);
-    } else {
-      pen = 0;
-    }
-    double worst = 0;
-    for (const auto& [name, target] : res.targets) {
-      const double e = res.measured.values.values[cat.index(name)] - target;
-      res.errors[name] = e;
-      if (std::abs(e) > worst) worst = std::abs(e), res.worst = name;
-    }
-    res.max_abs_error_mm = worst;
-    if ((worst <= opts.tolerance_mm && pen == 0) || it == opts.max_iterations) break;
-
-    // Stop when no control moves any more: the rest are pinned at their bounds
-    // (targets no body of this topology meets together, such as a girth beyond
-    // the box of its breadth and depth).
-    double largest_step = 0;
-    for (auto& c : controls) {
-      const double m = res.measured.values.values[cat.index(c.target)];
-      double& x = c.var(q);
-      double slope = c.slope;
-      if (std::isfinite(c.prev_x) && std::abs(x - c.prev_x) > 1e-9) {
-        const double s = (m - c.prev_m) / (x - c.prev_x);
-        if (s * c.slope > 0 && std::abs(s) > 0.2 * std::abs(c.slope) && std::abs(s) < 5 * std::abs(c.slope)) slope = s;
+  int it = 0;
+  auto solve = [&](int max_iterations) {
+    for (int round = 1; round <= max_iterations; ++round) {
+      ++it;
+      res.model = build_model(q);
+      // Soles on the floor: shift the evaluated rings (and the model) down.
+      BodyRings rings = evaluate_rings(res.model);
+      double zmin = 1e18;
+      for (const auto& part : rings.points)
+        for (const auto& ring : part) zmin = std::min(zmin, ring.col(2).minCoeff());
+      for (auto& sct : res.model.sections) sct.centre.z() -= zmin;
+      for (auto& part : rings.points)
+        for (auto& ring : part) ring.col(2).array() -= zmin;
+      for (auto& part : rings.frames)
+        for (auto& f : part) f.centre.z() -= zmin;
+      rings.seam.col(2).array() -= zmin;
+      for (auto& p : rings.poles) p.z() -= zmin;
+      res.measured = measure_rings(rings);
+      res.iterations = it;
+      // Arms must hang clear of the torso: move the shoulder joints out.
+      // (At most 60 mm out; a penetration the move does not cure is left to the
+      // mesh check rather than chased.)
+      double pen = arm_penetration(rings, builtin_topology(), q.z_axilla - zmin);
+      if (pen > 0 && q.joint_y_extra < 60 && pen < last_pen) {
+        last_pen = pen;
+        q.joint_y_extra = std::min(60.0, q.joint_y_extra + pen + 4);
+      } else {
+        pen = 0;
       }
-      c.prev_x = x, c.prev_m = m;
-      const double before = x;
-      x = std::clamp(x + (res.targets[c.target] - m) / slope, c.lo, c.hi);
-      largest_step = std::max(largest_step, std::abs((x - before) * slope));
+      double worst = 0;
+      for (const auto& [name, target] : res.targets) {
+        const double e = res.measured.values.values[cat.index(name)] - target;
+        res.errors[name] = e;
+        if (std::abs(e) > worst) worst = std::abs(e), res.worst = name;
+      }
+      res.max_abs_error_mm = worst;
+      if ((worst <= opts.tolerance_mm && pen == 0) || round == max_iterations) break;
+
+      // Stop when no control moves any more: the rest are pinned at their bounds
+      // (targets no body of this topology meets together, such as a girth beyond
+      // the box of its breadth and depth).
+      double largest_step = 0;
+      for (auto& c : controls) {
+        const double m = res.measured.values.values[cat.index(c.target)];
+        double& x = c.var(q);
+        double slope = c.slope;
+        if (std::isfinite(c.prev_x) && std::abs(x - c.prev_x) > 1e-9) {
+          const double s = (m - c.prev_m) / (x - c.prev_x);
+          if (s * c.slope > 0 && std::abs(s) > 0.2 * std::abs(c.slope) && std::abs(s) < 5 * std::abs(c.slope)) slope = s;
+        }
+        c.prev_x = x, c.prev_m = m;
+        const double before = x;
+        x = std::clamp(x + (res.targets[c.target] - m) / slope, c.lo, c.hi);
+        largest_step = std::max(largest_step, std::abs((x - before) * slope));
+      }
+      if (pen == 0 && largest_step < 0.05) break;
     }
-    if (pen == 0 && largest_step < 0.05) break;
+  };
+  solve(opts.max_iterations);
+  // The clearance probes sample the arm's rings and bands; faces can still cross
+  // between the samples (a deep chest against the armhole band). The mesh decides:
+  // while arm and torso faces intersect, the shoulder joints move out and the
+  // targets are met again.
+  for (int round = 0; round < kArmRounds && arm_torso_crossings(build_mesh(res.model)) > 0; ++round) {
+    q.joint_y_extra += kArmStepMm;
+    solve(kArmRoundIterations);
   }
   res.model.landmarks = res.measured.landmarks;
   return res;

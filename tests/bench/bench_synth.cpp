@@ -2,7 +2,11 @@
 // ANSUR II rows reproduce the survey (every catalogue counterpart), how many
 // meshes are free of self-intersections, and the time per body.
 //
-//   build/tests/bench_synth [--per-sex N] [--ansur DIR] [--points P]
+//   build/tests/bench_synth [--per-sex N] [--ansur DIR] [--points P] [--detail 1]
+//
+// --detail 1 lists every body that misses a target by more than 2 mm or has
+// self-intersecting faces, with the signed errors; --detail 2 also says between
+// which parts the faces cross (a face belongs to the last part among its vertices).
 //
 // Without ../shared/data (or --ansur) it draws people from the committed summary.
 #include <fmt/core.h>
@@ -16,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "modeling/body/build_mesh.h"
 #include "modeling/body/check_mesh.h"
 #include "modeling/synth/simulate_scan.h"
 #include "modeling/synth/synthesize_body.h"
@@ -36,11 +41,13 @@ double quantile(std::vector<double> v, double q) {
 int main(int argc, char** argv) {
   int per_sex = 100;
   std::size_t points = 400'000;
+  bool detail = false, detail_parts = false;
   std::filesystem::path ansur = std::filesystem::path(SARTOR_SHARED_DATA) / "ansur2";
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--per-sex")) per_sex = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--ansur")) ansur = argv[i + 1];
     else if (!std::strcmp(argv[i], "--points")) points = std::size_t(std::atol(argv[i + 1]));
+    else if (!std::strcmp(argv[i], "--detail")) detail = std::atoi(argv[i + 1]) >= 1, detail_parts = std::atoi(argv[i + 1]) >= 2;
   }
   const bool have_ansur = std::filesystem::exists(ansur / "ansur2_female_train.csv");
   std::map<std::string, std::vector<double>> errors;
@@ -68,7 +75,46 @@ int main(int argc, char** argv) {
       }
       all_within += all;
       const TriMesh mesh = build_mesh(res.model);
-      clean += check_mesh(mesh).self_intersections == 0;
+      const int crossing = check_mesh(mesh).self_intersections;
+      clean += crossing == 0;
+      if (detail && (!all || crossing > 0)) {
+        std::string misses;
+        for (const auto& [name, e] : res.errors)
+          if (std::abs(e) > 2.0) misses += fmt::format(" {} {:+.1f} (target {:.0f})", name, e, res.targets.at(name));
+        fmt::print(stderr, "{} {} {}: {} crossing faces;{}\n", sex == Sex::female ? "female" : "male", i,
+                   people[i].id, crossing, misses);
+        if (crossing > 0 && detail_parts) {
+          const auto& tm = BodyTemplate::builtin();
+          const auto& src = tm.sources();
+          const auto& topo = builtin_topology();
+          // Group of a face: the highest part index among its vertices (seam: torso).
+          std::map<int, std::vector<int>> groups;
+          for (int f = 0; f < mesh.faces.rows(); ++f) {
+            int g = 0;
+            for (int j = 0; j < 3; ++j) g = std::max(g, src[mesh.faces(f, j)].part);
+            groups[g].push_back(f);
+          }
+          auto count = [&](const std::vector<int>& fs) {
+            TriMesh sub;
+            sub.vertices = mesh.vertices;
+            sub.faces.resize(int(fs.size()), 3);
+            for (int k = 0; k < int(fs.size()); ++k) sub.faces.row(k) = mesh.faces.row(fs[k]);
+            return check_mesh(sub).self_intersections;
+          };
+          std::map<int, int> self;
+          for (auto& [g, fs] : groups) self[g] = count(fs);
+          for (auto& [g, fs] : groups) {
+            if (self[g]) fmt::print(stderr, "   within {}: {}\n", topo.parts[g].name, self[g]);
+            for (auto& [h, hs] : groups) {
+              if (h <= g) continue;
+              std::vector<int> both = fs;
+              both.insert(both.end(), hs.begin(), hs.end());
+              const int n = count(both) - self[g] - self[h];
+              if (n) fmt::print(stderr, "   {} x {}: {}\n", topo.parts[g].name, topo.parts[h].name, n);
+            }
+          }
+        }
+      }
       if (i % 10 == 0) {  // scanning is the same work for every body: sample it
         t0 = std::chrono::steady_clock::now();
         const auto scan = simulate_scan(mesh, {.target_points = points}, 1000 + i);
