@@ -37,8 +37,8 @@ constexpr double kPi = M_PI;
 constexpr double kDeg = M_PI / 180.0;
 // Crotch-curve limits (mm): the deepest gluteal cleft at the hip's centre back,
 // and how far the crotch ring's front may reach past the hip's front.
-constexpr double kMaxCleft = 45;
-constexpr double kMaxCrotchFront = 40;
+constexpr double kMaxCleft = 55;
+constexpr double kMaxCrotchFront = 60;
 // Arms whose mesh still crosses the torso: rounds of moving the shoulder joints
 // out, the step (mm), and the outer iterations that meet the targets again.
 constexpr int kArmRounds = 6;
@@ -445,10 +445,10 @@ FeatureModel build_model(Plan& q) {
   torso_section("hip", q.hip, q.z_hip, true);
   {
     // Gluteal cleft: the centre-back key point between the buttock lobes moves in,
-    // at most a third of its radius (the lobes either side keep the hull).
+    // at most two fifths of its radius (the lobes either side keep the hull).
     Section& hip = sec("hip");
     const double cleft = std::clamp(q.crotch_pinch_min - q.crotch_pinch, 0.0, kMaxCleft);
-    hip.radii[Kt / 2] -= std::min(cleft, hip.radii[Kt / 2] / 3);
+    hip.radii[Kt / 2] -= std::min(cleft, 0.4 * hip.radii[Kt / 2]);
   }
   // Crotch ring: two thigh lobes touching at the centre (a tape around them
   // bridges the cleft), pinched at the centre front and back.

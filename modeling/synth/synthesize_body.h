@@ -21,7 +21,7 @@ namespace sartor::modeling {
 struct SynthesisOptions {
   double arm_abduction_deg = 30;   ///< arms away from the body, 15-45 (scanning posture)
   double stance_width_mm = 0;      ///< ankle centre distance; 0: 0.11 of stature
-  int max_iterations = 16;         ///< outer re-measure loops (then up to 24 more while arm faces cross the torso)
+  int max_iterations = 16;         ///< outer re-measure loops
   double tolerance_mm = 0.3;       ///< stop when every target is this close
 };
 

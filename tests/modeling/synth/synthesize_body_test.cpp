@@ -16,10 +16,17 @@
 namespace sartor::modeling {
 namespace {
 
-// Counterparts whose ANSUR definition our fixed topology cannot always follow:
-// both tapes pass through the crotch, where ANSUR's tape follows the body between
-// the thighs. They are held to a looser bound here and reported by bench_synth.
+// Counterparts the synthesis cannot always meet: both tapes pass through the
+// crotch, and the vertical trunk girth has only the trunk-depth lever. They are
+// held to looser, per-sex bounds here and reported by bench_synth.
 const std::set<std::string> kLooser = {"vertical_trunk_girth", "crotch_length"};
+
+// Looser bounds of one sex: the share of subjects within 2 mm of each.
+struct LooserBounds {
+  double crotch_length_within = 0;
+  double vertical_trunk_girth_within = 0;
+  double median_mm = 2;  ///< median |error| of both
+};
 
 struct Tally {
   std::map<std::string, std::vector<double>> errors;  // |measured - target| per name
@@ -53,10 +60,13 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-void expect_targets_met(const Tally& t, double looser_median_mm) {
+void expect_targets_met(const Tally& t, const LooserBounds& looser) {
   for (const auto& [name, v] : t.errors) {
     if (kLooser.count(name)) {
-      EXPECT_LE(median(v), looser_median_mm) << name;
+      EXPECT_LE(median(v), looser.median_mm) << name;
+      EXPECT_GE(share_within(v, 2.0), name == "crotch_length" ? looser.crotch_length_within
+                                                              : looser.vertical_trunk_girth_within)
+          << name << ": share within 2 mm";
       continue;
     }
     // Women and men together are checked in the benchmark; per sex here a few
@@ -69,14 +79,14 @@ void expect_targets_met(const Tally& t, double looser_median_mm) {
 TEST(SynthesizeBody, hits_ansur_targets_for_100_women) {
   SARTOR_REQUIRE_SHARED_DATA(data);
   const auto t = synthesise(read_ansur(data / "ansur2", Sex::female), 100);
-  expect_targets_met(t, 10.0);
+  expect_targets_met(t, {.crotch_length_within = 0.93, .vertical_trunk_girth_within = 0.88});
   EXPECT_GE(t.all_within, 80) << "women with every strict target within 2 mm";
 }
 
 TEST(SynthesizeBody, hits_ansur_targets_for_100_men) {
   SARTOR_REQUIRE_SHARED_DATA(data);
   const auto t = synthesise(read_ansur(data / "ansur2", Sex::male), 100);
-  expect_targets_met(t, 30.0);
+  expect_targets_met(t, {.crotch_length_within = 0.87, .vertical_trunk_girth_within = 0.60});
   EXPECT_GE(t.all_within, 80) << "men with every strict target within 2 mm";
 }
 
