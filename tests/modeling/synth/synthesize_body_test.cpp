@@ -79,14 +79,14 @@ void expect_targets_met(const Tally& t, const LooserBounds& looser) {
 TEST(SynthesizeBody, hits_ansur_targets_for_100_women) {
   SARTOR_REQUIRE_SHARED_DATA(data);
   const auto t = synthesise(read_ansur(data / "ansur2", Sex::female), 100);
-  expect_targets_met(t, {.crotch_length_within = 0.93, .vertical_trunk_girth_within = 0.88});
+  expect_targets_met(t, {.crotch_length_within = 0.96, .vertical_trunk_girth_within = 0.88});
   EXPECT_GE(t.all_within, 80) << "women with every strict target within 2 mm";
 }
 
 TEST(SynthesizeBody, hits_ansur_targets_for_100_men) {
   SARTOR_REQUIRE_SHARED_DATA(data);
   const auto t = synthesise(read_ansur(data / "ansur2", Sex::male), 100);
-  expect_targets_met(t, {.crotch_length_within = 0.87, .vertical_trunk_girth_within = 0.60});
+  expect_targets_met(t, {.crotch_length_within = 0.92, .vertical_trunk_girth_within = 0.60});
   EXPECT_GE(t.all_within, 80) << "men with every strict target within 2 mm";
 }
 
