@@ -46,9 +46,10 @@ void check_shard(int shard, int shards) {
 }
 
 // Searches each body of one shard for self-intersections and lists every body
-// that has any. The goal is none; today about 6% of synthesised bodies (mostly
-// men: the arm against a deep chest, or the shoulder rings) still have a few
-// intersecting face pairs, so this guards the rate: at most 2 of a shard's
+// that has any. The goal is none; today about 4.5% of synthesised bodies (mostly
+// men: the armhole band against a deep chest, the tilted shoulder and neck rings,
+// a thigh against a deep, low buttock; bench_synth --detail 2 says which) still
+// have intersecting face pairs, so this guards the rate: at most 2 of a shard's
 // 12-13 bodies. Tighten it to zero when synthesis gets there.
 constexpr int kMaxIntersectingPerShard = 2;
 void check_shard_self_intersections(int shard, int shards) {
