@@ -51,7 +51,7 @@ int main(int argc, char** argv) {
   }
   const bool have_ansur = std::filesystem::exists(ansur / "ansur2_female_train.csv");
   std::map<std::string, std::vector<double>> errors;
-  std::vector<double> t_synth, t_scan;
+  std::vector<double> t_synth, t_scan, t_check;
   int bodies = 0, all_within = 0, clean = 0;
   for (Sex sex : {Sex::female, Sex::male}) {
     std::vector<Person> people;
@@ -75,7 +75,9 @@ int main(int argc, char** argv) {
       }
       all_within += all;
       const TriMesh mesh = build_mesh(res.model);
+      t0 = std::chrono::steady_clock::now();
       const int crossing = check_mesh(mesh).self_intersections;
+      t_check.push_back(seconds_since(t0));
       clean += crossing == 0;
       if (detail && (!all || crossing > 0)) {
         std::string misses;
@@ -136,6 +138,7 @@ int main(int argc, char** argv) {
   fmt::print("meshes free of self-intersections: {}/{} ({:.1f}%)\n", clean, bodies, 100.0 * clean / bodies);
   fmt::print("synthesis per body: median {:.0f} ms, p95 {:.0f} ms\n", 1e3 * quantile(t_synth, 0.5),
              1e3 * quantile(t_synth, 0.95));
+  fmt::print("mesh check with self-intersections per body: median {:.0f} ms\n", 1e3 * quantile(t_check, 0.5));
   fmt::print("simulated scan ({} points) per body: median {:.0f} ms\n", points, 1e3 * quantile(t_scan, 0.5));
   return 0;
 }
