@@ -83,8 +83,13 @@ TEST(Store, round_trips_a_body) {
   ASSERT_TRUE(out.scan);
   EXPECT_EQ(out.scan->info.content_hash, "hash-p-1");
   EXPECT_EQ(out.scan->status, "ok");
-  // The model round-trips exactly (to_vector of what was stored).
-  EXPECT_EQ((out.model.to_vector() - in.model.to_vector()).cwiseAbs().maxCoeff(), 0.0);
+  // The stored parameters round-trip exactly: what comes back is the model that
+  // its own vector rebuilds (which renormalises the frames, to the last bit),
+  // and that is the body that went in to rounding.
+  const Eigen::VectorXd rebuilt =
+      modeling::FeatureModel::from_vector(modeling::builtin_topology(), in.model.to_vector()).to_vector();
+  EXPECT_EQ((out.model.to_vector() - rebuilt).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_LT((out.model.to_vector() - in.model.to_vector()).cwiseAbs().maxCoeff(), 1e-9);
   const auto& cat = modeling::builtin_catalogue();
   EXPECT_DOUBLE_EQ(out.measurements["waist_girth"], 777.25);
   EXPECT_TRUE(std::isnan(out.measurements["knee_girth"]));
