@@ -487,12 +487,26 @@ void Detector::run() {
     // sides. A sparse scan gets fewer, wider sectors.
     const int B = std::clamp(int(sq.rows() / 4), 36, 180);
     Contour c = contour_of(sq, B, false, std::max(3, int(sq.rows() / B / 4)));
-    double lowest = 1e18;
+    double lowest = 1e18, lowest_seen = 1e18;
+    int j_low = -1;
     if (c.ok)
       for (int j = 0; j < c.polar.bins(); ++j) {
         const Vec2 p = c.polar.point(j);
-        lowest = std::min(lowest, (pl.c + p.x() * pl.u + p.y() * pl.v).z());
+        const double z = (pl.c + p.x() * pl.u + p.y() * pl.v).z();
+        if (z < lowest) lowest = z, j_low = j;
+        if (c.polar.seen[j]) lowest_seen = std::min(lowest_seen, z);
       }
+    // When the scanner saw none of the section's bottom (a hole over more than
+    // a sixth of it), the filled contour is a guess that may sag far below the
+    // body: the crease is then looked for up to the lowest seen point.
+    bool bottom_unseen = false;
+    if (j_low >= 0 && !c.polar.seen[j_low] && lowest_seen < 1e17) {
+      const int B = c.polar.bins();
+      int run = 1;
+      for (int k = 1; k < B && !c.polar.seen[(j_low + k) % B]; ++k) ++run;
+      for (int k = 1; k < B && !c.polar.seen[((j_low - k) % B + B) % B]; ++k) ++run;
+      bottom_unseen = run > B / 6;
+    }
     // Two legs must stand apart below it.
     bool two = false;
     if (lowest < 1e17) {
@@ -506,7 +520,8 @@ void Detector::run() {
     // point at each front-back position is the crease itself (the trunk above it
     // is hollow); the crotch is the lowest of them.
     {
-      const double w0 = lowest - 10, w1 = lowest + 0.06 * H, bin = 6;
+      const double w0 = lowest - 10, bin = 6;
+      const double w1 = bottom_unseen ? std::max(lowest + 0.06 * H, lowest_seen + 0.02 * H) : lowest + 0.06 * H;
       const int nb = int(0.24 * H / bin);
       std::vector<std::vector<double>> zb(nb);
       C.for_z(w0, w1, [&](int i) {
