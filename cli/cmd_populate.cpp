@@ -64,21 +64,27 @@ void run_populate(const PopulateArgs& args) {
   const double per_s = s.seconds > 0 ? double(s.stored) / s.seconds : 0;
   if (args.json) {
     print_json({{"database", args.db}, {"requested", args.count}, {"stored", s.stored}, {"skipped", s.skipped},
-                {"failed", s.failed}, {"seconds", s.seconds}, {"bodies_per_second", per_s},
+                {"failed", s.failed}, {"replaced", s.replaced}, {"seconds", s.seconds}, {"bodies_per_second", per_s},
                 {"mesh_bytes_per_body", s.stored ? double(s.mesh_bytes) / double(s.stored) : 0.0},
                 {"database_bodies", size.bodies}, {"database_bytes", size.file_bytes}});
   } else {
-    print_table({{"requested", "stored", "skipped", "failed", "seconds", "bodies/s", "mesh KB/body", "db bodies",
+    print_table({{"requested", "stored", "skipped", "refused", "replaced", "seconds", "bodies/s", "mesh KB/body", "db bodies",
                   "db MB"},
                  {{std::to_string(args.count), std::to_string(s.stored), std::to_string(s.skipped),
-                   std::to_string(s.failed), cell(s.seconds, 1), cell(per_s, 2),
+                   std::to_string(s.failed), std::to_string(s.replaced), cell(s.seconds, 1), cell(per_s, 2),
                    cell(s.stored ? double(s.mesh_bytes) / double(s.stored) / 1024 : 0, 1),
                    std::to_string(size.bodies), cell(double(size.file_bytes) / 1e6, 1)}}},
                 false);
   }
+  // Refused people are recorded with their reasons and replaced from the seed's
+  // reserve: the run fails only when the database did not get the count asked for.
   if (s.failed > 0)
-    throw InvalidInputError(fmt::format("{} of {} bodies failed (recorded in {} with their reasons)", s.failed,
-                                        args.count, args.db));
+    log(fmt::format("{} people refused by the pipeline (recorded in {} with their reasons), {} replaced", s.failed,
+                    args.db, s.replaced));
+  if (s.stored + s.skipped < std::size_t(args.count))
+    throw InvalidInputError(fmt::format("only {} of {} people stored or present: {} refused, the reserve ran out "
+                                        "(recorded in {} with their reasons)",
+                                        s.stored + s.skipped, args.count, s.failed, args.db));
 }
 
 }  // namespace

@@ -48,7 +48,7 @@ void Progress::tick(std::size_t n) {
 void Progress::draw() {
   last_draw_ = now_s();
   const int width = 30;
-  double frac = total_ ? double(done_) / double(total_) : 1.0;
+  double frac = total_ ? std::min(1.0, double(done_) / double(total_)) : 1.0;
   int filled = int(frac * width + 0.5);
   std::string bar(filled, '#');
   bar.resize(width, '.');

@@ -207,34 +207,55 @@ IngestSummary populate(Database& db, const PopulateOptions& opts) {
     throw InvalidInputError(fmt::format("--points {} is too few for a body scan (at least 1000)", opts.points));
   const auto t0 = std::chrono::steady_clock::now();
 
-  // Everyone is drawn up front (cheap), so the people do not depend on threads.
+  // Everyone is drawn up front (cheap), so the people do not depend on threads:
+  // the N asked for, then a reserve per sex that stands in, in order, for
+  // people the pipeline refuses (so the database gets N people, and a re-run
+  // with the same seed finds the same ones).
   const PopulationModel& pop = builtin_population();
   const std::size_t n = std::size_t(opts.count);
-  std::vector<Person> people(n);
+  const std::size_t reserve = std::max<std::size_t>(4, n / 10);
   auto draw = [&](Sex sex, std::size_t k, std::uint64_t purpose) {
     return sample_people(pop, sex, int(k), opts.seed * 1000003u + purpose);
   };
+  // Body i's randomness comes from the seed and i only: the reserve's indices
+  // follow the N main ones (alternating sexes as they do).
+  struct Entry {
+    Person person;
+    std::size_t index;
+  };
+  std::vector<Entry> people;
+  std::vector<Entry> spare[2];  // female, male
+  auto name = [&](Person& p, std::size_t k) {
+    p.id = fmt::format("synth-{}-{}-{:06d}", to_string(p.sex), opts.seed, k);
+  };
   if (opts.sex == "both") {
-    const auto f = draw(Sex::female, (n + 1) / 2, 1), m = draw(Sex::male, n / 2, 2);
-    for (std::size_t i = 0; i < n; ++i) people[i] = i % 2 == 0 ? f[i / 2] : m[i / 2];
+    const std::size_t nf = (n + 1) / 2, nm = n / 2;
+    auto f = draw(Sex::female, nf + reserve, 1), m = draw(Sex::male, nm + reserve, 2);
+    for (std::size_t k = 0; k < f.size(); ++k) name(f[k], k);
+    for (std::size_t k = 0; k < m.size(); ++k) name(m[k], k);
+    for (std::size_t i = 0; i < n; ++i) people.push_back({i % 2 == 0 ? f[i / 2] : m[i / 2], i});
+    for (std::size_t j = 0; j < reserve; ++j) {
+      spare[0].push_back({f[nf + j], n + 2 * j});
+      spare[1].push_back({m[nm + j], n + 2 * j + 1});
+    }
   } else {
     const Sex sex = parse_sex(opts.sex);
-    people = draw(sex, n, sex == Sex::female ? 1 : 2);
+    auto all = draw(sex, n + reserve, sex == Sex::female ? 1 : 2);
+    for (std::size_t k = 0; k < all.size(); ++k) name(all[k], k);
+    for (std::size_t i = 0; i < n; ++i) people.push_back({all[i], i});
+    for (std::size_t j = 0; j < reserve; ++j) spare[sex == Sex::female ? 0 : 1].push_back({all[n + j], n + j});
   }
-  std::vector<std::size_t> per_sex(2, 0);
   std::unordered_set<std::string> present;
   {
     Statement q = db.prepare("SELECT external_id FROM subjects WHERE external_id LIKE 'synth-%'");
     while (q.step()) present.insert(q.column_text(0));
   }
-  for (auto& p : people) {
-    const std::size_t k = per_sex[p.sex == Sex::female ? 0 : 1]++;
-    p.id = fmt::format("synth-{}-{}-{:06d}", to_string(p.sex), opts.seed, k);
-  }
   const std::string source = opts.direct ? "populate --direct" : "populate";
 
-  auto make = [&](std::size_t i) -> Work {
-    const Person& person = people[i];
+  std::vector<Entry> batch = std::move(people);
+  auto make = [&](std::size_t item) -> Work {
+    const Person& person = batch[item].person;
+    const std::size_t i = batch[item].index;
     Work w;
     w.event.name = person.id;
     if (present.count(person.id)) {
@@ -290,8 +311,25 @@ IngestSummary populate(Database& db, const PopulateOptions& opts) {
   IngestSummary summary;
   const unsigned jobs = resolve_jobs(opts.jobs);
   std::function<Work(std::size_t)> make_fn = make;
-  std::function<void(Work&&)> consume = [&](Work&& w) { write(db, std::move(w), summary, opts.on_event); };
-  detail::stream_items<Work>(n, jobs, 2 * std::size_t(jobs), make_fn, consume);
+  std::size_t next[2] = {0, 0};
+  while (!batch.empty()) {
+    // A refused person is replaced by the next of the same sex from the reserve.
+    std::vector<Entry> again;
+    std::function<void(Work&&)> consume = [&](Work&& w) {
+      const bool female = w.event.name.rfind("synth-female-", 0) == 0;
+      const std::size_t failed_before = summary.failed;
+      write(db, std::move(w), summary, opts.on_event);
+      if (summary.failed == failed_before) return;
+      auto& pool = spare[female ? 0 : 1];
+      std::size_t& k = next[female ? 0 : 1];
+      if (k < pool.size()) {
+        again.push_back(pool[k++]);
+        ++summary.replaced;
+      }
+    };
+    detail::stream_items<Work>(batch.size(), jobs, 2 * std::size_t(jobs), make_fn, consume);
+    batch = std::move(again);
+  }
   summary.seconds = seconds_since(t0);
   return summary;
 }

@@ -47,6 +47,9 @@ struct IngestEvent {
 /// Totals of a run.
 struct IngestSummary {
   std::size_t stored = 0, skipped = 0, failed = 0;
+  /// populate: failed people replaced by others of the same sex from the
+  /// seed's reserve (a tenth of the count, at least 4 per sex)
+  std::size_t replaced = 0;
   std::vector<IngestEvent> failures{};  ///< every failed item, in completion order
   std::size_t mesh_bytes = 0;         ///< compressed meshes of the stored bodies
   double seconds = 0;                 ///< wall time

@@ -225,20 +225,25 @@ TEST_F(DbCli, export_from_the_database_reads_back) {
   }
 }
 
-TEST_F(DbCli, populate_scan_path_exits_one_exactly_when_a_body_failed) {
-  // The scan path runs process_scan on a simulated scan held in memory. Until its
-  // fitting exists every body fails there; either way the exit code, the summary
-  // and the scans table must agree.
+TEST_F(DbCli, populate_scan_path_exits_one_exactly_when_it_stores_fewer_than_asked) {
+  // The scan path runs process_scan on a simulated scan held in memory; 20,000
+  // points are fewer than the pipeline takes, so every body is refused, and
+  // replaced from the reserve (4 per sex) until it runs out. The exit code, the
+  // summary and the scans table must agree.
   const fs::path file = *dir_ / "scanned.sartor";
   const RunResult r = sartor("populate --count 2 --points 20000 --seed 5 --jobs 2 --json --db " + quote(file));
   ASSERT_TRUE(r.code == 0 || r.code == 1) << r.err;
   const json s = json::parse(r.out);
-  EXPECT_EQ(s["stored"].get<int>() + s["failed"].get<int>(), 2);
-  EXPECT_EQ(r.code == 1, s["failed"].get<int>() > 0);
+  const int stored = s["stored"].get<int>(), failed = s["failed"].get<int>(), replaced = s["replaced"].get<int>();
+  EXPECT_EQ(stored + failed, 2 + replaced);
+  EXPECT_EQ(r.code == 1, stored < 2);
+  EXPECT_EQ(failed, 10);
+  EXPECT_EQ(replaced, 8);
+  if (r.code == 1) EXPECT_NE(r.err.find("reserve ran out"), std::string::npos) << r.err;
   const RunResult q = sartor("sql \"SELECT status, point_count, error FROM scans\" --json --db " + quote(file));
   ASSERT_EQ(q.code, 0) << q.err;
   const json rows = json::parse(q.out)["rows"];
-  ASSERT_EQ(rows.size(), 2u);
+  ASSERT_EQ(rows.size(), std::size_t(stored + failed));
   for (const auto& row : rows) {
     EXPECT_GE(row["point_count"].get<int>(), 10000);
     if (row["status"] == "failed") {

@@ -141,14 +141,34 @@ TEST(Populate, scan_path_runs_the_processor_and_records_its_failures) {
   };
   const IngestSummary s =
       populate(db, {.count = 2, .seed = 9, .sex = "female", .points = 20'000, .jobs = 1, .processor = processor});
-  EXPECT_EQ(calls, 2);
-  EXPECT_EQ(s.stored, 1u);
+  // The refused person is recorded, and replaced by the next woman of the seed.
+  EXPECT_EQ(calls, 3);
+  EXPECT_EQ(s.stored, 2u);
   EXPECT_EQ(s.failed, 1u);
+  EXPECT_EQ(s.replaced, 1u);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM subjects WHERE sex = 'female'"), 2);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM subjects WHERE external_id = 'synth-female-9-000002'"), 1);
   ASSERT_EQ(s.failures.size(), 1u);
   EXPECT_NE(s.failures[0].message.find("did not converge"), std::string::npos);
   const auto failed = list_scans(db, "failed");
   ASSERT_EQ(failed.size(), 1u);
   EXPECT_GE(failed[0].info.point_count, 10'000);
+  // A re-run finds the same people: nothing new is stored.
+  calls = 0;
+  const IngestSummary again =
+      populate(db, {.count = 2, .seed = 9, .sex = "female", .points = 20'000, .jobs = 1, .processor = processor});
+  EXPECT_EQ(again.stored, 0u);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM subjects"), 2);
+  // A pipeline that refuses everyone uses up the reserve (at least 4 a sex) and stops.
+  auto db2 = open_store(":memory:", {.create = true});
+  auto refuse = [](const Points&, const std::string& name) -> ScanResult {
+    throw InvalidInputError(name + ": no neck found above the shoulders");
+  };
+  const IngestSummary none =
+      populate(db2, {.count = 3, .seed = 9, .sex = "both", .points = 20'000, .jobs = 2, .processor = refuse});
+  EXPECT_EQ(none.stored, 0u);
+  EXPECT_EQ(none.replaced, 8u);
+  EXPECT_EQ(none.failed, 11u);
   EXPECT_THROW(populate(db, {.count = 2, .direct = false}), InvalidInputError);  // no processor
   EXPECT_THROW(populate(db, {.count = 0, .direct = true}), InvalidInputError);
 }
