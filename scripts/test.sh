@@ -4,7 +4,8 @@
 #   normal  the Release build in ./build, every test (ctest)
 #   asan    the AddressSanitizer + UBSan build in ./build-asan, every test but
 #           those labelled "slow" (crash_test, big_scan_test: tests that take
-#           too long under the sanitizers); any sanitizer report
+#           too long under the sanitizers) and the two synthesis-accuracy tests
+#           (SARTOR_ASAN_EXCLUDE, a ctest -E regex); any sanitizer report
 #           fails the test it happens in
 #   fuzz    scripts/fuzz.sh: every libFuzzer target for 30 s (SARTOR_FUZZ_SECONDS)
 #
@@ -72,11 +73,14 @@ for s in "${stage_list[@]}"; do
     asan)
       dir="${build_dir:-build-asan}"
       bash scripts/setup.sh --tests --sanitize --build-dir "$dir" "${setup_args[@]}"
+      # The two synthesis-accuracy tests (100 ANSUR subjects each, 50 s in the
+      # normal stage) only repeat, ten times slower, code every other suite runs.
+      asan_exclude="${SARTOR_ASAN_EXCLUDE:-SynthesizeBody\.hits_ansur_targets}"
       # halt_on_error: a UBSan report ends the test as a failure instead of a
       # line in its log. Leak checking stays on.
       ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_string_checks=1}" \
       UBSAN_OPTIONS="${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}" \
-        ctest --test-dir "$dir" --output-on-failure -j"$(nproc)" -LE slow \
+        ctest --test-dir "$dir" --output-on-failure -j"$(nproc)" -LE slow -E "$asan_exclude" \
         "${ctest_args[@]}" || status=1
       ;;
     fuzz)
