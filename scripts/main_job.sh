@@ -7,11 +7,12 @@
 #      body and a dress from four tape measurements.
 #
 # Usage: bash scripts/main_job.sh [--count N] [--out DIR] [--build-dir DIR]
-#   --count N   people to populate (default 300; 2000 takes about 9 minutes on 2 cores)
+#   --count N   people to populate (default 2000, about 8.5 minutes on 2 cores;
+#               --count 300 for a quick run of about 1.5 minutes)
 #   --out DIR   where the database and the files go (default out/)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-count=300
+count=2000
 out=out
 build=build
 while [ $# -gt 0 ]; do
@@ -27,7 +28,10 @@ db="$out/population.sartor"
 mkdir -p "$out"
 echo "== populate $count people into $db" >&2
 # A body the pipeline refuses is recorded with its reason; the job goes on.
-"$sartor" populate --count "$count" --seed 1 --db "$db" || echo "(some bodies failed; see: $sartor sql \"SELECT file_name, error FROM scans WHERE status = 'failed'\" --db $db)" >&2
+# A person the pipeline refuses is recorded with the reason and replaced by the
+# next of the same sex; see them with:
+#   sartor sql "SELECT file_name, error FROM scans WHERE status = 'failed'" --db FILE
+"$sartor" populate --count "$count" --seed 1 --db "$db"
 echo "== key measurements" >&2
 "$sartor" stats stature bust_girth waist_girth hip_girth --db "$db"
 echo "== women's dress size chart (bust x hip), 90% cover" >&2
