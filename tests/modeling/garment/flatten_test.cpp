@@ -37,6 +37,14 @@ Patch grid_patch(int nu, int nv, double du, double dv, F&& f) {
   return p;
 }
 
+// A 120 x 120 mm patch of a sphere of radius R (6 mm grid), centred on its pole.
+Patch spherical_cap(double R) {
+  return grid_patch(21, 21, 6, 6, [&](double u, double v) {
+    const double x = u - 60, y = v - 60;
+    return Vec3(x, y, std::sqrt(R * R - x * x - y * y));
+  });
+}
+
 TEST(FlattenPiece, a_cylinder_patch_flattens_without_strain) {
   const double r = 150;
   // Half way round a cylinder, 300 mm tall; the initial map is squashed by 20%.
@@ -54,22 +62,14 @@ TEST(FlattenPiece, a_cylinder_patch_flattens_without_strain) {
 }
 
 TEST(FlattenPiece, a_spherical_cap_cannot_flatten_without_strain) {
-  const double R = 120;
-  Patch p = grid_patch(21, 21, 6, 6, [&](double u, double v) {
-    const double x = u - 60, y = v - 60;
-    return Vec3(x, y, std::sqrt(R * R - x * x - y * y));
-  });
+  Patch p = spherical_cap(120);
   const FlattenResult f = flatten_piece(p.mesh, p.uv);
   EXPECT_GT(f.strain.max, 0.01);  // doubly curved: a dart would be needed
   EXPECT_EQ(f.strain.folded, 0);
 }
 
 TEST(FlattenPiece, length_constraints_hold_exactly_on_a_doubly_curved_patch) {
-  const double R = 120;
-  Patch p = grid_patch(21, 21, 6, 6, [&](double u, double v) {
-    const double x = u - 60, y = v - 60;
-    return Vec3(x, y, std::sqrt(R * R - x * x - y * y));
-  });
+  Patch p = spherical_cap(120);
   // The bottom and left edges of the cap, each asked for its 3D length; the
   // top edge asked for 5% more than its 3D length.
   auto chain = [&](int first, int step, double scale) {
@@ -100,11 +100,7 @@ TEST(FlattenPiece, length_constraints_hold_exactly_on_a_doubly_curved_patch) {
 }
 
 TEST(FlattenPiece, reweighting_lowers_the_largest_strain) {
-  const double R = 150;
-  Patch p = grid_patch(21, 21, 6, 6, [&](double u, double v) {
-    const double x = u - 60, y = v - 60;
-    return Vec3(x, y, std::sqrt(R * R - x * x - y * y));
-  });
+  Patch p = spherical_cap(150);
   const FlattenResult plain = flatten_piece(p.mesh, p.uv, {.minimax_rounds = 0});
   const FlattenResult minimax = flatten_piece(p.mesh, p.uv, {.minimax_rounds = 3});
   EXPECT_LT(minimax.strain.max, 0.9 * plain.strain.max);
