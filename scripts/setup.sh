@@ -76,7 +76,14 @@ fi
 
 # ---- configure and build ---------------------------------------------------
 build_type=Release
-[[ "$sanitize" == ON ]] && build_type=RelWithDebInfo
+sanitize_flags=()
+if [[ "$sanitize" == ON ]]; then
+  # -O1 with line tables only (-g1): the sanitizer build compiles in about half
+  # the time of -O2 -g (the largest sources exceed GCC's variable-tracking
+  # limit at -O2 -g), and reports still name file and line.
+  build_type=RelWithDebInfo
+  sanitize_flags=(-DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG")
+fi
 
 cache="$build_dir/CMakeCache.txt"
 if [[ -f "$cache" ]] && ! grep -q '^CMAKE_GENERATOR:INTERNAL=Ninja$' "$cache"; then
@@ -90,7 +97,7 @@ jobs="$(nproc)"
 cmake -S . -B "$build_dir" -G Ninja \
   -DCMAKE_BUILD_TYPE="$build_type" \
   -DSARTOR_BUILD_TESTS="$tests" \
-  -DSARTOR_SANITIZE="$sanitize" \
+  -DSARTOR_SANITIZE="$sanitize" "${sanitize_flags[@]}" \
   -DSARTOR_BUILD_BENCHMARKS="$([[ "$sanitize" == ON ]] && echo OFF || echo ON)" >/dev/null
 cmake --build "$build_dir" -j"$jobs"
 echo "setup.sh: built $build_dir ($build_type, tests $tests, sanitize $sanitize)"
