@@ -339,10 +339,16 @@ Surface build_surface(const BodyRings& R, const BodyTemplate& T, const Levels& L
   for (int it = 0; it < opts.surface_smoothing; ++it) {
     auto next = S.grid;
     for (std::size_t k = 1; k + 1 < rows.size(); ++k) {
-      if (rows[k].locked || !rows[k].horizontal) continue;
+      if (rows[k].locked) continue;
+      // Above the armpit the rows are tilted rings: they move in 3D, which
+      // rounds the creases where the cloth turns over the shoulders to the neck.
+      const bool tilted = !rows[k].horizontal;
       for (int j = 0; j < S.N; ++j) {
         const Vec3 m = 0.5 * (S.grid[k - 1][j] + S.grid[k + 1][j]);
-        next[k][j].head<2>() = 0.5 * (S.grid[k][j].head<2>() + m.head<2>());
+        if (tilted)
+          next[k][j] = 0.5 * (S.grid[k][j] + m);
+        else
+          next[k][j].head<2>() = 0.5 * (S.grid[k][j].head<2>() + m.head<2>());
       }
     }
     S.grid = std::move(next);
@@ -510,9 +516,11 @@ class GarmentBuilder {
       for (const char* side : {"left", "right"}) {
         const std::string s = side;
         seam("bodice_front", "side_" + s, "bodice_back", "side_" + s);
-        seam("bodice_front", "yoke_front_" + s, "shoulder_" + s, "yoke_front_" + s);
-        seam("bodice_back", "yoke_back_" + s, "shoulder_" + s, "yoke_back_" + s);
+        seam("yoke_front", "shoulder_front_" + s, "shoulder_" + s, "shoulder_front_" + s);
+        seam("yoke_back", "shoulder_back_" + s, "shoulder_" + s, "shoulder_back_" + s);
       }
+      seam("bodice_front", "yoke", "yoke_front", "yoke");
+      seam("bodice_back", "yoke", "yoke_back", "yoke");
     }
     if (skirt)
       for (const char* side : {"left", "right"})
@@ -573,6 +581,36 @@ class GarmentBuilder {
     for (std::size_t i = 0; i < vs.size(); ++i) p.row(i) << u, vs[i];
     return p;
   }
+  // The grid columns strictly between a and b on their common row, with a and b
+  // at the ends (a column closer than 0.3 of a column to an end is left out).
+  Points2 row_between(const Vec2& a, const Vec2& b) const {
+    std::vector<Vec2> pts{a};
+    const double step = b.x() > a.x() ? 1 : -1, gap = 0.3 * S_.cs;
+    for (long j = std::lround(a.x() / S_.cs) - long(step);; j += long(step)) {
+      const double u = double(j) * S_.cs;
+      if (step * (u - b.x()) > -gap) break;
+      if (step * (u - a.x()) > gap) pts.emplace_back(u, a.y());
+    }
+    pts.push_back(b);
+    Points2 p(pts.size(), 2);
+    for (std::size_t i = 0; i < pts.size(); ++i) p.row(i) = pts[i].transpose();
+    return p;
+  }
+  // V of the grid row nearest `fraction` of the way from the garment armpit to
+  // the across level, at least half a grid spacing above the armpit.
+  double yoke_row(double v_armpit, double v_across, double fraction) const {
+    const double target = v_armpit + fraction * (v_across - v_armpit),
+                 lo = v_armpit + 0.5 * opts_.grid_spacing_mm;
+    double best = -1;
+    for (double v : S_.V)
+      if (v >= lo && v <= std::max(v_across, lo) &&
+          (best < 0 || std::abs(v - target) < std::abs(best - target)))
+        best = v;
+    if (best < 0)
+      for (double v : S_.V)
+        if (v > v_armpit && (best < 0 || v < best)) best = v;
+    return best;
+  }
   double curve_spacing() const {
     double dv = 1e300;
     for (std::size_t k = 1; k < S_.V.size(); ++k) dv = std::min(dv, S_.V[k] - S_.V[k - 1]);
@@ -582,11 +620,14 @@ class GarmentBuilder {
   // Feature points and curves of the left half (Dong & Yuan's side neck,
   // shoulder point, armhole and neck points), mirrored for the right.
   struct LeftCurves {
-    Points2 armhole_front, armhole_top, armhole_back;  // A->F, F->P->B, B->A
-    Points2 yoke_front, yoke_back;                     // F->Nf, B->Nb
+    Points2 armhole_front, armhole_top, armhole_back;  // A->Yf, F->P->B, Yb->A
+    Points2 armhole_front_yoke, armhole_back_yoke;     // Yf->F, B->Yb
+    Points2 shoulder_front, shoulder_back;             // F->Nf, B->Nb
     Points2 neck_shoulder;                             // Nb->Nf
     Points2 neck_front, neck_back;                     // Nf(left)->Nf(right), Nb(right)->Nb(left)
-    double v_armpit;
+    Points2 yoke_front;  // Yf(left)->Yf(right) along the front yoke row
+    Points2 yoke_back;   // Yb(left)->Yb(right) along the back yoke row
+    double v_armpit, v_yoke_front, v_yoke_back;
   };
   LeftCurves left_curves() const {
     LeftCurves c;
@@ -623,14 +664,34 @@ class GarmentBuilder {
       return 0.5 * (lo + hi);
     };
     const double uf = where_u(2, 4, Qc - w), ub = where_u(4, 6, Qc + w);
-    c.armhole_front = arm.sample(0, uf, h);
     c.armhole_top = arm.sample(uf, ub, h);
-    c.armhole_back = arm.sample(ub, 8, h);
     const Vec2 Mf = arm.at(uf), Mb = arm.at(ub), Nf(Qc - w, Vtop), Nb(Qc + w, Vtop);
-    c.yoke_front =
+    c.shoulder_front =
         CubicBSpline(pts2({Mf, 0.5 * (Mf + Nf) - Vec2(0.15 * w, 0), Nf}), false).sample(0, 2, h);
-    c.yoke_back =
+    c.shoulder_back =
         CubicBSpline(pts2({Mb, 0.5 * (Mb + Nb) + Vec2(0.15 * w, 0), Nb}), false).sample(0, 2, h);
+    // Yoke seams across the front and the back along a row of the cloth, from
+    // armhole to armhole: above them the cloth wraps up to the neck, below it
+    // curves round the bust or the shoulder blades; neither part alone is far
+    // from developable.
+    c.v_yoke_front = yoke_row(Vap, Vac, opts_.yoke_front_level);
+    c.v_yoke_back = yoke_row(Vap, Vac, opts_.yoke_back_level);
+    auto where_v = [&](double lo, double hi, double y) {  // the armhole rises from lo to hi
+      const bool rising = arm.at(hi).y() > arm.at(lo).y();
+      for (int it = 0; it < 60; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        ((arm.at(mid).y() < y) == rising ? lo : hi) = mid;
+      }
+      return 0.5 * (lo + hi);
+    };
+    const double yf = where_v(0, uf, c.v_yoke_front), yb = where_v(ub, 8, c.v_yoke_back);
+    c.armhole_front = arm.sample(0, yf, h);
+    c.armhole_front_yoke = arm.sample(yf, uf, h);
+    c.armhole_back_yoke = arm.sample(ub, yb, h);
+    c.armhole_back = arm.sample(yb, 8, h);
+    const Vec2 Yf = arm.at(yf), Yb = arm.at(yb);
+    c.yoke_front = row_between(Yf, Vec2(-Yf.x(), Yf.y()));
+    c.yoke_back = row_between(Yb, Vec2(4 * Qc - Yb.x(), Yb.y()));
     c.neck_shoulder = CubicBSpline(pts2({Nb, Nf}), false).sample(0, 1, h);
     const double df = opts_.front_neck_drop_mm, db = opts_.back_neck_drop_mm;
     c.neck_front = CubicBSpline(pts2({Nf,
@@ -687,14 +748,12 @@ class GarmentBuilder {
     const double P = 4 * Qc;  // period of U
     const Points2 side_left = column_points(Qc, Vw, c.v_armpit);
     const Points2 side_right = column_points(-Qc, c.v_armpit, Vw);
-    // Front.
-    PieceSpec f{"bodice_front", {}, 0, -Qc, Qc, Vw, Vtop, {}};
+    // Front, from the waist to the front yoke seam.
+    PieceSpec f{"bodice_front", {}, 0, -Qc, Qc, Vw, c.v_yoke_front, {}};
     f.loop = {{"hem", row_points(Vw, -Qc, Qc)},
               {"side_left", side_left},
               {"armhole_front_left", c.armhole_front},
-              {"yoke_front_left", c.yoke_front},
-              {"neckline_front", c.neck_front},
-              {"yoke_front_right", reversed(mirrored(c.yoke_front))},
+              {"yoke", c.yoke_front},
               {"armhole_front_right", reversed(mirrored(c.armhole_front))},
               {"side_right", side_right}};
     // Darts end close to the bust point, where the cloth's cone has its apex.
@@ -707,46 +766,71 @@ class GarmentBuilder {
                {{{"dart_left_2", ub2, Vw, apex - 15}, {"dart_right_2", -ub2, Vw, apex - 15}}}};
     f.mirrored = true;
     specs.push_back(f);
-    // Back: U from the left side (Q) over the centre back (2Q) to the right side (3Q).
-    PieceSpec b{"bodice_back", {}, 2 * Qc, Qc, 3 * Qc, Vw, Vtop, {}};
+    // Front yoke: from the yoke seam over the upper chest to the neckline,
+    // between the shoulder pieces.
+    PieceSpec fy{"yoke_front", {}, 0, -Qc, Qc, c.v_yoke_front, Vtop, {}};
+    fy.loop = {{"yoke", reversed(c.yoke_front)},
+               {"armhole_front_left", c.armhole_front_yoke},
+               {"shoulder_front_left", c.shoulder_front},
+               {"neckline_front", c.neck_front},
+               {"shoulder_front_right", reversed(mirrored(c.shoulder_front))},
+               {"armhole_front_right", reversed(mirrored(c.armhole_front_yoke))}};
+    fy.mirrored = true;
+    specs.push_back(fy);
+    // Back: U from the left side (Q) over the centre back (2Q) to the right side
+    // (3Q), from the waist to the back yoke seam.
+    PieceSpec b{"bodice_back", {}, 2 * Qc, Qc, 3 * Qc, Vw, c.v_yoke_back, {}};
     b.loop = {{"hem", row_points(Vw, Qc, 3 * Qc)},
               {"side_right", shifted(reversed(side_right), P)},
               {"armhole_back_right", shifted(reversed(mirrored(c.armhole_back)), P)},
-              {"yoke_back_right", shifted(mirrored(c.yoke_back), P)},
-              {"neckline_back", c.neck_back},
-              {"yoke_back_left", reversed(c.yoke_back)},
+              {"yoke", reversed(c.yoke_back)},
               {"armhole_back_left", c.armhole_back},
               {"side_left", reversed(side_left)}};
-    const double back_apex = Vw + 0.6 * (c.v_armpit - Vw);
+    const double back_apex =
+        std::min(Vw + 0.6 * (c.v_armpit - Vw), c.v_yoke_back - 2 * opts_.grid_spacing_mm);
     const double d1 = std::round(0.5 * S_.Q) * S_.cs, d2 = std::round(0.25 * S_.Q) * S_.cs;
-    // Neck darts: from the back neckline down over the top of the shoulder blades.
+    b.darts = {
+        {{{"dart_left", 2 * Qc - d1, Vw, back_apex}, {"dart_right", 2 * Qc + d1, Vw, back_apex}}},
+        {{{"dart_left_2", 2 * Qc - d2, Vw, back_apex - 20},
+          {"dart_right_2", 2 * Qc + d2, Vw, back_apex - 20}}}};
+    b.mirrored = true;
+    specs.push_back(b);
+    // Back yoke: from the back yoke seam over the top of the shoulder blades to
+    // the back neckline.
+    PieceSpec by{"yoke_back", {}, 2 * Qc, Qc, 3 * Qc, c.v_yoke_back, Vtop, {}};
+    by.loop = {{"yoke", c.yoke_back},
+               {"armhole_back_right", shifted(reversed(mirrored(c.armhole_back_yoke)), P)},
+               {"shoulder_back_right", shifted(mirrored(c.shoulder_back), P)},
+               {"neckline_back", c.neck_back},
+               {"shoulder_back_left", reversed(c.shoulder_back)},
+               {"armhole_back_left", c.armhole_back_yoke}};
+    // Neck darts: from the back neckline down over the top of the shoulder
+    // blades, ending above the yoke seam.
     auto neck_v = [&](double u) {
       for (int i = 0; i < c.neck_back.rows(); ++i)
         if (std::abs(c.neck_back(i, 0) - u) < 1e-6 * S_.cs) return c.neck_back(i, 1);
       return -1.0;
     };
     const double dn = std::round(0.55 * (S_.Q - (w_ / S_.cs))) * S_.cs;
-    const double neck_apex = Vtop - 0.45 * (Vtop - V_of_t(L_.t_across));
-    b.darts = {
-        {{{"dart_left", 2 * Qc - d1, Vw, back_apex}, {"dart_right", 2 * Qc + d1, Vw, back_apex}}},
-        {{{"dart_neck_left", 2 * Qc - dn, neck_v(2 * Qc - dn), neck_apex},
-          {"dart_neck_right", 2 * Qc + dn, neck_v(2 * Qc + dn), neck_apex}}},
-        {{{"dart_left_2", 2 * Qc - d2, Vw, back_apex - 20},
-          {"dart_right_2", 2 * Qc + d2, Vw, back_apex - 20}}}};
-    b.mirrored = true;
-    specs.push_back(b);
-    // Shoulder pieces between the yoke seams, over the shoulder line.
+    const double neck_apex = std::max(Vtop - 0.45 * (Vtop - V_of_t(L_.t_across)),
+                                      c.v_yoke_back + 1.5 * opts_.grid_spacing_mm);
+    if (neck_apex < Vtop - 2 * opts_.grid_spacing_mm)
+      by.darts = {{{{"dart_neck_left", 2 * Qc - dn, neck_v(2 * Qc - dn), neck_apex},
+                    {"dart_neck_right", 2 * Qc + dn, neck_v(2 * Qc + dn), neck_apex}}}};
+    by.mirrored = true;
+    specs.push_back(by);
+    // Shoulder pieces between the shoulder seams, over the shoulder line.
     PieceSpec sl{"shoulder_left", {}, Qc, 0, 2 * Qc, V_of_t(L_.t_across) - 10, Vtop, {}};
     sl.loop = {{"armhole_top_left", c.armhole_top},
-               {"yoke_back_left", c.yoke_back},
+               {"shoulder_back_left", c.shoulder_back},
                {"neckline_shoulder_left", c.neck_shoulder},
-               {"yoke_front_left", reversed(c.yoke_front)}};
+               {"shoulder_front_left", reversed(c.shoulder_front)}};
     specs.push_back(sl);
     PieceSpec sr{"shoulder_right", {}, -Qc, -2 * Qc, 0, sl.v_lo, Vtop, {}};
     sr.loop = {{"armhole_top_right", reversed(mirrored(c.armhole_top))},
-               {"yoke_front_right", mirrored(c.yoke_front)},
+               {"shoulder_front_right", mirrored(c.shoulder_front)},
                {"neckline_shoulder_right", reversed(mirrored(c.neck_shoulder))},
-               {"yoke_back_right", reversed(mirrored(c.yoke_back))}};
+               {"shoulder_back_right", reversed(mirrored(c.shoulder_back))}};
     specs.push_back(sr);
   }
 
@@ -1411,6 +1495,8 @@ void validate(const GarmentOptions& o) {
   need(o.skirt_length_mm >= 0, "skirt_length >= 0 mm");
   need(o.strain_limit > 0 && o.strain_rms_limit > 0 && o.area_change_limit > 0,
        "strain limits > 0");
+  need(o.yoke_front_level >= 0 && o.yoke_front_level <= 1, "0 <= yoke_front_level <= 1");
+  need(o.yoke_back_level >= 0 && o.yoke_back_level <= 1, "0 <= yoke_back_level <= 1");
   need(o.max_auto_darts >= 0 && o.max_auto_darts <= 20, "0 <= max_auto_darts <= 20");
   need(o.flatten.iterations >= 1, "flatten.iterations >= 1");
 }

@@ -51,8 +51,9 @@ TEST(MakeGarment, dress_has_the_pieces_and_openings_of_a_sleeveless_dress) {
   const Garment& g = dress();
   std::set<std::string> names;
   for (const auto& p : g.pieces) names.insert(p.name);
-  EXPECT_EQ(names, (std::set<std::string>{"bodice_front", "bodice_back", "shoulder_left",
-                                          "shoulder_right", "skirt_front", "skirt_back"}));
+  EXPECT_EQ(names, (std::set<std::string>{"bodice_front", "bodice_back", "yoke_front",
+                                          "yoke_back", "shoulder_left", "shoulder_right",
+                                          "skirt_front", "skirt_back"}));
   // Stitched along every seam, the garment is open at the neck, the two
   // armholes and the hem only.
   EXPECT_EQ(g.stitched_boundary_loops, 4);
@@ -68,23 +69,50 @@ TEST(MakeGarment, patterns_are_unfolded_and_close_to_their_3d_pieces) {
     EXPECT_EQ(p.flat.rows(), p.mesh.vertices.rows());
     EXPECT_GE(p.flat.minCoeff(), -1e-9) << p.name;  // laid out from the origin
   }
-  // The skirt pieces meet the flattening figures once their darts are
-  // in: edge strain RMS <= 1%, max <= 3%, area change <= 1%, recomputed here
-  // edge by edge from the 3D and 2D meshes.
-  for (const char* name : {"skirt_front", "skirt_back"}) {
+  // The skirt pieces and the yokes meet the flattening figures once
+  // their darts are in: edge strain RMS <= 1%, max <= 3%, area change <= 1%,
+  // recomputed here edge by edge from the 3D and 2D meshes.
+  for (const char* name : {"skirt_front", "skirt_back", "yoke_front", "yoke_back"}) {
     const GarmentPiece& p = piece(dress(), name);
     const FlattenStrain s = flatten_strain(p.mesh, p.flat);
     EXPECT_LE(s.rms, 0.01) << name;
     EXPECT_LE(s.max, 0.03) << name;
     EXPECT_LE(s.area_change, 0.01) << name;
   }
-  // The bodice front and back do not yet (see bench_garment and README): their
-  // tops wrap over the shoulders to the neck; bounds against regressions.
+  // The bodice front and back under the yokes do not always (see bench_garment
+  // and README); bounds against regressions.
   for (const char* name : {"bodice_front", "bodice_back"}) {
     const GarmentPiece& p = piece(dress(), name);
-    EXPECT_LE(p.strain.rms, 0.03) << name;
-    EXPECT_LE(p.strain.area_change, 0.02) << name;
+    EXPECT_LE(p.strain.rms, 0.025) << name;
+    EXPECT_LE(p.strain.area_change, 0.01) << name;
   }
+}
+
+TEST(MakeGarment, yoke_seams_split_the_bodice_above_the_bust) {
+  // The front and back end at their yoke seams, above the bust level; the yokes
+  // carry the cloth from there over the upper chest and the top of the back to
+  // the neckline, and are sewn to the fronts, the backs and the shoulder pieces.
+  const Garment& g = dress();
+  ASSERT_EQ(g.girths[0].level, "bust");
+  const double bust_z = g.girths[0].z;
+  for (const char* name : {"yoke_front", "yoke_back"}) {
+    const GarmentPiece& p = piece(g, name);
+    EXPECT_GT(p.mesh.vertices.col(2).minCoeff(), bust_z + 10) << name;
+    std::set<std::string> segs;
+    for (const auto& s : p.segments) segs.insert(s.name);
+    EXPECT_TRUE(segs.count("yoke")) << name;
+  }
+  std::set<std::string> sewn;
+  for (const auto& s : g.seams) sewn.insert(s.piece_a + "." + s.segment_a + "/" + s.piece_b);
+  for (const char* s : {"bodice_front.yoke/yoke_front", "bodice_back.yoke/yoke_back",
+                        "yoke_front.shoulder_front_left/shoulder_left",
+                        "yoke_back.shoulder_back_right/shoulder_right"})
+    EXPECT_TRUE(sewn.count(s)) << s;
+  // The front reaches the bust but not the neck.
+  const GarmentPiece& front = piece(g, "bodice_front");
+  EXPECT_GT(front.mesh.vertices.col(2).maxCoeff(), bust_z);
+  EXPECT_LT(front.mesh.vertices.col(2).maxCoeff(),
+            piece(g, "yoke_front").mesh.vertices.col(2).maxCoeff() - 20);
 }
 
 TEST(MakeGarment, automatic_darts_lower_the_strain_where_planned_darts_are_not_enough) {
@@ -181,6 +209,8 @@ TEST(MakeGarment, rejects_bad_options) {
       [&] { make_garment(body, {.ease = {.bust = -5}}); }, {"ease.bust"}));
   EXPECT_TRUE(test::throws_with<InvalidInputError>(
       [&] { make_garment(body, {.grid_spacing_mm = 1}); }, {"grid_spacing"}));
+  EXPECT_TRUE(test::throws_with<InvalidInputError>(
+      [&] { make_garment(body, {.yoke_back_level = 1.5}); }, {"yoke_back_level"}));
   EXPECT_TRUE(test::throws_with<InvalidInputError>(
       [&] { make_garment(body, {.type = GarmentType::skirt, .skirt_length_mm = 50}); },
       {"skirt length", "above the hip"}));
