@@ -517,10 +517,18 @@ class GarmentBuilder {
         const std::string s = side;
         seam("bodice_front", "side_" + s, "bodice_back", "side_" + s);
         seam("yoke_front", "shoulder_front_" + s, "shoulder_" + s, "shoulder_front_" + s);
-        seam("yoke_back", "shoulder_back_" + s, "shoulder_" + s, "shoulder_back_" + s);
+        if (opts_.centre_back_seam) {
+          seam("yoke_back_" + s, "shoulder_back_" + s, "shoulder_" + s, "shoulder_back_" + s);
+          seam("bodice_back", "yoke_" + s, "yoke_back_" + s, "yoke");
+        } else {
+          seam("yoke_back", "shoulder_back_" + s, "shoulder_" + s, "shoulder_back_" + s);
+        }
       }
       seam("bodice_front", "yoke", "yoke_front", "yoke");
-      seam("bodice_back", "yoke", "yoke_back", "yoke");
+      if (opts_.centre_back_seam)
+        seam("yoke_back_left", "centre_back", "yoke_back_right", "centre_back");
+      else
+        seam("bodice_back", "yoke", "yoke_back", "yoke");
     }
     if (skirt)
       for (const char* side : {"left", "right"})
@@ -795,30 +803,69 @@ class GarmentBuilder {
           {"dart_right_2", 2 * Qc + d2, Vw, back_apex - 20}}}};
     b.mirrored = true;
     specs.push_back(b);
+    const std::size_t back = specs.size() - 1;
     // Back yoke: from the back yoke seam over the top of the shoulder blades to
-    // the back neckline.
-    PieceSpec by{"yoke_back", {}, 2 * Qc, Qc, 3 * Qc, c.v_yoke_back, Vtop, {}};
-    by.loop = {{"yoke", c.yoke_back},
-               {"armhole_back_right", shifted(reversed(mirrored(c.armhole_back_yoke)), P)},
-               {"shoulder_back_right", shifted(mirrored(c.shoulder_back), P)},
-               {"neckline_back", c.neck_back},
-               {"shoulder_back_left", reversed(c.shoulder_back)},
-               {"armhole_back_left", c.armhole_back_yoke}};
-    // Neck darts: from the back neckline down over the top of the shoulder
-    // blades, ending above the yoke seam.
-    auto neck_v = [&](double u) {
-      for (int i = 0; i < c.neck_back.rows(); ++i)
-        if (std::abs(c.neck_back(i, 0) - u) < 1e-6 * S_.cs) return c.neck_back(i, 1);
-      return -1.0;
-    };
-    const double dn = std::round(0.55 * (S_.Q - (w_ / S_.cs))) * S_.cs;
-    const double neck_apex = std::max(Vtop - 0.45 * (Vtop - V_of_t(L_.t_across)),
-                                      c.v_yoke_back + 1.5 * opts_.grid_spacing_mm);
-    if (neck_apex < Vtop - 2 * opts_.grid_spacing_mm)
-      by.darts = {{{{"dart_neck_left", 2 * Qc - dn, neck_v(2 * Qc - dn), neck_apex},
-                    {"dart_neck_right", 2 * Qc + dn, neck_v(2 * Qc + dn), neck_apex}}}};
-    by.mirrored = true;
-    specs.push_back(by);
+    // the back neckline; with a centre back seam, in two halves.
+    if (opts_.centre_back_seam) {
+      // The yoke row and the back neckline both pass through the centre back
+      // column exactly.
+      auto split_at_cb = [&](const Points2& p) {
+        for (int i = 1; i + 1 < p.rows(); ++i)
+          if (std::abs(p(i, 0) - 2 * Qc) < 1e-6 * S_.cs)
+            return std::make_pair(Points2(p.topRows(i + 1)), Points2(p.bottomRows(p.rows() - i)));
+        SARTOR_ASSERT(false, "back yoke: no point on the centre back");
+        return std::make_pair(p, p);
+      };
+      const auto [row_left, row_right] = split_at_cb(c.yoke_back);     // Yb->CB, CB->Yb(right)
+      const auto [neck_right, neck_left] = split_at_cb(c.neck_back);  // Nb(right)->CB, CB->Nb
+      const Points2 cb = column_points(2 * Qc, c.v_yoke_back, neck_left(0, 1));
+      PieceSpec yl{"yoke_back_left", {}, 1.5 * Qc, Qc, 2 * Qc, c.v_yoke_back, Vtop, {}};
+      yl.loop = {{"yoke", row_left},
+                 {"centre_back", cb},
+                 {"neckline_back", neck_left},
+                 {"shoulder_back_left", reversed(c.shoulder_back)},
+                 {"armhole_back_left", c.armhole_back_yoke}};
+      specs.push_back(yl);
+      PieceSpec yr{"yoke_back_right", {}, 2.5 * Qc, 2 * Qc, 3 * Qc, c.v_yoke_back, Vtop, {}};
+      yr.loop = {{"yoke", row_right},
+                 {"armhole_back_right", shifted(reversed(mirrored(c.armhole_back_yoke)), P)},
+                 {"shoulder_back_right", shifted(mirrored(c.shoulder_back), P)},
+                 {"neckline_back", neck_right},
+                 {"centre_back", reversed(cb)}};
+      specs.push_back(yr);
+      // The back's yoke seam in two, one for each half.
+      for (auto& curve : specs[back].loop)
+        if (curve.name == "yoke") curve = {"yoke_right", reversed(row_right)};
+      auto& loop = specs[back].loop;
+      for (std::size_t i = 0; i < loop.size(); ++i)
+        if (loop[i].name == "yoke_right") {
+          loop.insert(loop.begin() + long(i) + 1, Curve{"yoke_left", reversed(row_left)});
+          break;
+        }
+    } else {
+      PieceSpec by{"yoke_back", {}, 2 * Qc, Qc, 3 * Qc, c.v_yoke_back, Vtop, {}};
+      by.loop = {{"yoke", c.yoke_back},
+                 {"armhole_back_right", shifted(reversed(mirrored(c.armhole_back_yoke)), P)},
+                 {"shoulder_back_right", shifted(mirrored(c.shoulder_back), P)},
+                 {"neckline_back", c.neck_back},
+                 {"shoulder_back_left", reversed(c.shoulder_back)},
+                 {"armhole_back_left", c.armhole_back_yoke}};
+      // Neck darts: from the back neckline down over the top of the shoulder
+      // blades, ending above the yoke seam.
+      auto neck_v = [&](double u) {
+        for (int i = 0; i < c.neck_back.rows(); ++i)
+          if (std::abs(c.neck_back(i, 0) - u) < 1e-6 * S_.cs) return c.neck_back(i, 1);
+        return -1.0;
+      };
+      const double dn = std::round(0.55 * (S_.Q - (w_ / S_.cs))) * S_.cs;
+      const double neck_apex = std::max(Vtop - 0.45 * (Vtop - V_of_t(L_.t_across)),
+                                        c.v_yoke_back + 1.5 * opts_.grid_spacing_mm);
+      if (neck_apex < Vtop - 2 * opts_.grid_spacing_mm)
+        by.darts = {{{{"dart_neck_left", 2 * Qc - dn, neck_v(2 * Qc - dn), neck_apex},
+                      {"dart_neck_right", 2 * Qc + dn, neck_v(2 * Qc + dn), neck_apex}}}};
+      by.mirrored = true;
+      specs.push_back(by);
+    }
     // Shoulder pieces between the shoulder seams, over the shoulder line.
     PieceSpec sl{"shoulder_left", {}, Qc, 0, 2 * Qc, V_of_t(L_.t_across) - 10, Vtop, {}};
     sl.loop = {{"armhole_top_left", c.armhole_top},

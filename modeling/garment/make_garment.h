@@ -47,6 +47,7 @@ struct GarmentOptions {
   double yoke_front_level = 0.8;  ///< front yoke seam: 0 at the garment armpit, 1 at the
                                   ///< across-front level (the nearest row of the cloth)
   double yoke_back_level = 0.8;   ///< back yoke seam, the same between armpit and across-back
+  bool centre_back_seam = true;   ///< the back yoke in two halves sewn at the centre back
   double skirt_length_mm = 0;       ///< waist to hem; 0: half-way between crotch and knee
   int surface_smoothing = 10;       ///< umbrella steps along the cloth's columns (0: none)
   double strain_limit = 0.03;       ///< largest edge strain a pattern may have before a dart is cut

@@ -52,8 +52,8 @@ TEST(MakeGarment, dress_has_the_pieces_and_openings_of_a_sleeveless_dress) {
   std::set<std::string> names;
   for (const auto& p : g.pieces) names.insert(p.name);
   EXPECT_EQ(names, (std::set<std::string>{"bodice_front", "bodice_back", "yoke_front",
-                                          "yoke_back", "shoulder_left", "shoulder_right",
-                                          "skirt_front", "skirt_back"}));
+                                          "yoke_back_left", "yoke_back_right", "shoulder_left",
+                                          "shoulder_right", "skirt_front", "skirt_back"}));
   // Stitched along every seam, the garment is open at the neck, the two
   // armholes and the hem only.
   EXPECT_EQ(g.stitched_boundary_loops, 4);
@@ -72,7 +72,8 @@ TEST(MakeGarment, patterns_are_unfolded_and_close_to_their_3d_pieces) {
   // The skirt pieces and the yokes meet the flattening figures once
   // their darts are in: edge strain RMS <= 1%, max <= 3%, area change <= 1%,
   // recomputed here edge by edge from the 3D and 2D meshes.
-  for (const char* name : {"skirt_front", "skirt_back", "yoke_front", "yoke_back"}) {
+  for (const char* name :
+       {"skirt_front", "skirt_back", "yoke_front", "yoke_back_left", "yoke_back_right"}) {
     const GarmentPiece& p = piece(dress(), name);
     const FlattenStrain s = flatten_strain(p.mesh, p.flat);
     EXPECT_LE(s.rms, 0.01) << name;
@@ -91,11 +92,12 @@ TEST(MakeGarment, patterns_are_unfolded_and_close_to_their_3d_pieces) {
 TEST(MakeGarment, yoke_seams_split_the_bodice_above_the_bust) {
   // The front and back end at their yoke seams, above the bust level; the yokes
   // carry the cloth from there over the upper chest and the top of the back to
-  // the neckline, and are sewn to the fronts, the backs and the shoulder pieces.
+  // the neckline, and are sewn to the fronts, the backs and the shoulder pieces;
+  // the back yoke's halves to each other at the centre back.
   const Garment& g = dress();
   ASSERT_EQ(g.girths[0].level, "bust");
   const double bust_z = g.girths[0].z;
-  for (const char* name : {"yoke_front", "yoke_back"}) {
+  for (const char* name : {"yoke_front", "yoke_back_left", "yoke_back_right"}) {
     const GarmentPiece& p = piece(g, name);
     EXPECT_GT(p.mesh.vertices.col(2).minCoeff(), bust_z + 10) << name;
     std::set<std::string> segs;
@@ -104,10 +106,21 @@ TEST(MakeGarment, yoke_seams_split_the_bodice_above_the_bust) {
   }
   std::set<std::string> sewn;
   for (const auto& s : g.seams) sewn.insert(s.piece_a + "." + s.segment_a + "/" + s.piece_b);
-  for (const char* s : {"bodice_front.yoke/yoke_front", "bodice_back.yoke/yoke_back",
-                        "yoke_front.shoulder_front_left/shoulder_left",
-                        "yoke_back.shoulder_back_right/shoulder_right"})
+  for (const char* s :
+       {"bodice_front.yoke/yoke_front", "bodice_back.yoke_left/yoke_back_left",
+        "bodice_back.yoke_right/yoke_back_right", "yoke_back_left.centre_back/yoke_back_right",
+        "yoke_front.shoulder_front_left/shoulder_left",
+        "yoke_back_right.shoulder_back_right/shoulder_right"})
     EXPECT_TRUE(sewn.count(s)) << s;
+  // Without the centre back seam the back yoke is one piece.
+  GarmentOptions one{.type = GarmentType::bodice};
+  one.centre_back_seam = false;
+  const Garment g1 = make_garment(test::garment_test_body(), one);
+  std::set<std::string> names;
+  for (const auto& p : g1.pieces) names.insert(p.name);
+  EXPECT_TRUE(names.count("yoke_back"));
+  EXPECT_FALSE(names.count("yoke_back_left"));
+  EXPECT_EQ(g1.stitched_boundary_loops, 4);  // neck, armholes, hem
   // The front reaches the bust but not the neck.
   const GarmentPiece& front = piece(g, "bodice_front");
   EXPECT_GT(front.mesh.vertices.col(2).maxCoeff(), bust_z);
