@@ -79,7 +79,7 @@ struct BoundarySegment {
 
 /// One pattern piece.
 struct GarmentPiece {
-  std::string name;  ///< "bodice_front", "bodice_back", "shoulder_left", "skirt_front", ...
+  std::string name;  ///< "bodice_front", "yoke_front", "yoke_back_left", "shoulder_left", ...
   TriMesh mesh;      ///< #V by 3 on the garment surface (mm), #F by 3
   Points2 param;     ///< #V by 2 parameter-plane coordinates (mm)
   Points2 flat;      ///< #V by 2 the pattern (mm), grain along +y
