@@ -44,6 +44,10 @@ struct GarmentOptions {
                                     ///< the bust row lies closer under the armpit)
   double front_neck_drop_mm = 10;   ///< front neckline below the front neck point, mm
   double back_neck_drop_mm = 4;     ///< back neckline below the cervicale, mm
+  double yoke_front_level = 0.8;  ///< front yoke seam: 0 at the garment armpit, 1 at the
+                                  ///< across-front level (the nearest row of the cloth)
+  double yoke_back_level = 0.8;   ///< back yoke seam, the same between armpit and across-back
+  bool centre_back_seam = true;   ///< the back yoke in two halves sewn at the centre back
   double skirt_length_mm = 0;       ///< waist to hem; 0: half-way between crotch and knee
   int surface_smoothing = 10;       ///< umbrella steps along the cloth's columns (0: none)
   double strain_limit = 0.03;       ///< largest edge strain a pattern may have before a dart is cut
@@ -75,7 +79,7 @@ struct BoundarySegment {
 
 /// One pattern piece.
 struct GarmentPiece {
-  std::string name;  ///< "bodice_front", "bodice_back", "shoulder_left", "skirt_front", ...
+  std::string name;  ///< "bodice_front", "yoke_front", "yoke_back_left", "shoulder_left", ...
   TriMesh mesh;      ///< #V by 3 on the garment surface (mm), #F by 3
   Points2 param;     ///< #V by 2 parameter-plane coordinates (mm)
   Points2 flat;      ///< #V by 2 the pattern (mm), grain along +y
