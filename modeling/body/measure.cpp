@@ -4,7 +4,6 @@
 #include <cmath>
 #include <functional>
 #include <limits>
-#include <optional>
 
 #include "modeling/core/errors.h"
 #include "modeling/core/section_geometry.h"
@@ -161,6 +160,83 @@ double ring_girth(const Ctx& c, int part, int ring) {
   Section frame = c.R.frames[part][ring];
   frame.centre = p.colwise().mean().transpose();
   return hull_perimeter(project(p, frame));
+}
+
+// Where the torso's rings, and its columns between them, cross the plane through
+// p with the given normal (mm).
+std::vector<Vec3> torso_plane_slice(const BodyRings& R, const Vec3& p, const Vec3& normal) {
+  std::vector<Vec3> out;
+  auto cross = [&](const Vec3& a, const Vec3& b) {
+    const double da = (a - p).dot(normal), db = (b - p).dot(normal);
+    if ((da > 0) == (db > 0) || da == db) return;
+    out.push_back(a + (b - a) * (da / (da - db)));
+  };
+  const auto& rings = R.points[0];
+  const int n = int(rings.size());
+  for (int r = 0; r < n; ++r) {
+    const Points& ring = rings[r];
+    const int S = int(ring.rows());
+    for (int k = 0; k < S; ++k) {
+      const Vec3 a = ring.row(k).transpose();
+      cross(a, ring.row((k + 1) % S).transpose());
+      if (r + 1 < n) cross(a, rings[r + 1].row(k).transpose());
+    }
+  }
+  return out;
+}
+
+// Length of a tape from p to q over the torso, lying in the plane through both
+// that contains the forward axis (x), on the side `outward` (+1 front, -1 back) of
+// the chord p-q: the convex chain over that plane's slice of the torso (and the
+// crotch seam) between p and q.
+double plane_tape(const BodyRings& R, const Vec3& p, const Vec3& q, double outward) {
+  const Vec3 along(0, q.y() - p.y(), q.z() - p.z());
+  const double span = along.norm();
+  if (span < 1e-9) return (q - p).norm();
+  const Vec3 w_dir = along / span;             // in the plane, across the forward axis
+  const Vec3 normal(0, -w_dir.z(), w_dir.y());  // of the plane
+  auto to2 = [&](const Vec3& v) { return Vec2(v.x(), (v - p).dot(w_dir)); };
+  const Vec2 p2 = to2(p), q2 = to2(q);
+  const Vec2 chord = q2 - p2;
+  const double L = chord.norm();
+  if (L < 1e-9) return 0;
+  const Vec2 cdir = chord / L;
+  Vec2 e(cdir.y(), -cdir.x());  // unit normal of the chord on the outward side
+  if (e.x() * outward < 0) e = -e;
+  // Slice points as (position along the chord, height off it on the outward side),
+  // between the pins' levels.
+  std::vector<Vec2> pts{{0, 0}, {L, 0}};
+  auto add = [&](const Vec3& v) {
+    const Vec2 a = to2(v) - p2;
+    if (a.y() < -1e-9 || a.y() > span + 1e-9) return;
+    const double s = a.dot(cdir), h = a.dot(e);
+    if (s > 0 && s < L && h > 0) pts.emplace_back(s, h);
+  };
+  for (const Vec3& v : torso_plane_slice(R, p, normal)) add(v);
+  // The seam runs between the legs near the plane of a pin at the crotch: its
+  // points count as they are.
+  for (int i = 0; i < R.seam.rows(); ++i) add(R.seam.row(i).transpose());
+  std::sort(pts.begin(), pts.end(), [](const Vec2& a, const Vec2& b) { return a.x() < b.x(); });
+  std::vector<Vec2> chain;
+  for (const auto& v : pts) {
+    while (chain.size() >= 2) {
+      const Vec2 a = chain[chain.size() - 2], b = chain.back();
+      if ((b - a).x() * (v - a).y() - (b - a).y() * (v - a).x() >= 0) chain.pop_back();
+      else break;
+    }
+    chain.push_back(v);
+  }
+  double len = 0;
+  for (std::size_t i = 1; i < chain.size(); ++i) len += (chain[i] - chain[i - 1]).norm();
+  return len;
+}
+
+// The vertical trunk tape through its four pins: shoulder, bust point, crotch,
+// buttock (all on the right side but the crotch).
+double vertical_tape(const BodyRings& R, const Vec3& shoulder, const Vec3& bust, const Vec3& crotch,
+                     const Vec3& buttock) {
+  return plane_tape(R, shoulder, bust, 1) + plane_tape(R, bust, crotch, 1) +
+         plane_tape(R, crotch, buttock, -1) + plane_tape(R, buttock, shoulder, -1);
 }
 
 }  // namespace
@@ -398,12 +474,13 @@ BodyMeasurement measure_rings(const BodyRings& R, const BodyTemplate& T) {
     set("crotch_length", polyline_length(line));
   }
   {
-    // Vertical trunk girth: over the surface from the middle of the right
-    // shoulder down the front (over the bust point), through the crotch and up
-    // the back (over the buttock). The path crosses each torso ring at a lateral
-    // offset falling linearly from the shoulder's to zero at the crotch.
-    // The middle of the shoulder, on the surface: half-way along the shoulder
-    // line (the torso's right lateral column from the neck base to the acromion).
+    // Vertical trunk girth, as ANSUR II's tape takes it: pinned at the middle of
+    // the right shoulder (on the trapezius, half-way along the shoulder line), the
+    // right bust point, the crotch and the right buttock's greatest protrusion.
+    // Between two pins the tape lies in the plane through both that contains the
+    // forward axis, and bridges hollows (under the bust, the small of the back,
+    // the gluteal fold): it is the convex chain of that plane's slice of the torso
+    // on the chain's outward side.
     Vec3 mid = L["acromion_right"];
     {
       std::vector<Vec3> line;
@@ -418,35 +495,20 @@ BodyMeasurement measure_rings(const BodyRings& R, const BodyTemplate& T) {
         run += seg;
       }
     }
-    const double y_top = mid.y(), z_top = mid.z();
-    auto crossings = [&](int r, double y, std::vector<Vec3>& out) {
-      const Points& ring = R.points[0][r];
-      const int n = int(ring.rows());
-      std::optional<Vec3> front, back;
-      for (int k = S / 2; k < S; ++k) {
-        const Vec3 a = ring.row(k).transpose(), b = ring.row((k + 1) % n).transpose();
-        if ((a.y() - y) * (b.y() - y) > 0 || a.y() == b.y()) continue;
-        const Vec3 p = a + (y - a.y()) / (b.y() - a.y()) * (b - a);
-        if (p.x() >= 0 && (!front || p.x() > front->x())) front = p;
-        if (p.x() < 0 && (!back || p.x() < back->x())) back = p;
-      }
-      if (front) out.push_back(*front);
-      if (back) out.push_back(*back);
-    };
-    std::vector<Vec3> pts{L["crotch"], mid};
-    for (int r = 0; r < c.torso_top; ++r) {
-      const double z = c.torso_z[r];
-      if (z > z_top) break;
-      crossings(r, y_top * (z - z_crotch) / (z_top - z_crotch), pts);
+    // On the trapezius: the top of the torso's parasagittal slice there.
+    {
+      const Vec3 at = mid;
+      for (const Vec3& v : torso_plane_slice(R, at, Vec3::UnitY()))
+        if (v.z() > mid.z() && v.z() > c.torso_z[armpit]) mid = v;
     }
-    std::vector<Vec3> front, back;
-    for (std::size_t i = 2; i < pts.size(); ++i) (pts[i].x() >= 0 ? front : back).push_back(pts[i]);
-    std::vector<Vec3> loop{L["crotch"]};
-    loop.insert(loop.end(), front.begin(), front.end());
-    loop.push_back(mid);
-    loop.insert(loop.end(), back.rbegin(), back.rend());
-    loop.push_back(L["crotch"]);
-    set("vertical_trunk_girth", polyline_length(loop));
+    // The right buttock's protrusion: the most posterior point of the hip-level
+    // slice on the right side (the centre back may be a cleft between the lobes).
+    Vec3 buttock = c.torso_at(hip_z, S / 2 + 1);
+    for (int k = S / 2 + 1; k < 3 * S / 4; ++k) {
+      const Vec3 p = c.torso_at(hip_z, k);
+      if (p.x() < buttock.x()) buttock = p;
+    }
+    set("vertical_trunk_girth", vertical_tape(R, mid, L["bust_right"], L["crotch"], buttock));
   }
   set("neck_to_bust", both([&](int s) {
         const Vec3 a = s == 0 ? L["side_neck_left"] : L["side_neck_right"];

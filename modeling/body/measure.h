@@ -3,7 +3,9 @@
 /// model describes (the rings of evaluate_rings, which are the mesh's vertices):
 /// girths are convex-hull perimeters of horizontal torso slices or of limb sections
 /// (a tape bridges hollows), breadths and depths are slice extents, lengths follow
-/// fixed template lines over the surface. Definitions are in schema/measurements.json.
+/// fixed template lines over the surface, and the vertical trunk girth is a tape
+/// pinned at shoulder, bust point, crotch and buttock that bridges hollows.
+/// Definitions are in schema/measurements.json.
 
 #include <map>
 #include <string>

@@ -143,6 +143,27 @@ TEST(Measure, limb_heights_and_stature_follow_their_sections_on_any_body) {
   }
 }
 
+// The vertical trunk tape is pinned at the bust point and the buttock and bridges
+// what lies inside: a narrower waist between the bust and the hip leaves it as it
+// is, a waist that bulges past them lengthens it, and a fuller bust lengthens it.
+TEST(Measure, vertical_trunk_girth_bridges_hollows_and_follows_bulges) {
+  const double base = measure(elliptic_torso(kProfile)).values["vertical_trunk_girth"];
+  auto with = [&](std::map<std::string, Ellipse> changes) {
+    std::map<std::string, Ellipse> shape = kProfile;
+    for (const auto& [name, e] : changes) shape[name] = e;
+    return measure(elliptic_torso(shape)).values["vertical_trunk_girth"];
+  };
+  // A loop over the trunk: longer than twice the crotch-to-shoulder height.
+  const FeatureModel m = elliptic_torso(kProfile);
+  EXPECT_GT(base, 2 * (z_of(m, "acromion") - z_of(m, "crotch")));
+  // Hollows under the bust and at the small of the back: bridged.
+  EXPECT_NEAR(with({{"waist", {110, 148}}, {"underbust", {125, 155}}}), base, 0.5);
+  // A belly beyond the bust and the hip: followed.
+  EXPECT_GT(with({{"waist", {200, 148}}}), base + 10);
+  // A deeper bust: the tape passes over the bust point.
+  EXPECT_GT(with({{"bust", {185, 172}}}), base + 10);
+}
+
 // Measures every body of one shard: no NaN, twice the same, and the synthesis
 // report agrees with a fresh measurement of the model it returned.
 void measure_shard(int shard, int shards) {
