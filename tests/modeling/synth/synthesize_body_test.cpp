@@ -86,7 +86,7 @@ TEST(SynthesizeBody, hits_ansur_targets_for_100_women) {
 TEST(SynthesizeBody, hits_ansur_targets_for_100_men) {
   SARTOR_REQUIRE_SHARED_DATA(data);
   const auto t = synthesise(read_ansur(data / "ansur2", Sex::male), 100);
-  expect_targets_met(t, {.crotch_length_within = 0.92, .vertical_trunk_girth_within = 0.60});
+  expect_targets_met(t, {.crotch_length_within = 0.92, .vertical_trunk_girth_within = 0.80});
   EXPECT_GE(t.all_within, 80) << "men with every strict target within 2 mm";
 }
 
