@@ -45,7 +45,7 @@ constexpr int kArmRounds = 6;
 constexpr double kArmStepMm = 3;
 constexpr int kArmRoundIterations = 4;
 // The range of the trunk-depth lever of the vertical trunk girth. Below 0.8 the
-// shallower shoulder rings let the arms cut into them; about a fifth of bodies need
+// shallower shoulder rings let the arms cut into them; about a seventh of bodies need
 // more than 1.8 (the acromion ring, tilted through the neck base, takes it fully).
 constexpr double kMinTrunkDepth = 0.8, kMaxTrunkDepth = 2.4;
 
