@@ -83,8 +83,10 @@ ShapeSpace fit_shape_space(const Eigen::MatrixXd& bodies, const ShapeSpaceOption
   const double total = var.sum();
   int keep = 0;
   double kept = 0;
+  // A direction of no variance (rounding's share of it) is never kept: with
+  // keep_variance = 1 the sum of the others can fall short of the total by an ulp.
   while (keep < var.size() && keep < opts.max_components &&
-         (total <= 0 || kept / total < opts.keep_variance)) {
+         (total <= 0 || (kept / total < opts.keep_variance && var[keep] > 1e-12 * total))) {
     kept += var[keep];
     ++keep;
   }
