@@ -683,12 +683,19 @@ void Detector::run() {
   };
 
   // Bust (bust point level): the largest torso girth in the 12% of stature below
-  // the armpits.
+  // the armpits. Just under the armpits the scan often joins the arms to the
+  // torso before the gap between them closes: the slice's breadth then jumps
+  // by the arms' width, which no chest does in a few millimetres. The search
+  // ends at the first such jump.
   double z_bust = kNaN;
   {
-    double best = -1;
-    for (const auto& l : torso)
-      if (l.z >= z_ax - 0.12 * H && l.z < z_ax - 4 && l.girth > best) best = l.girth, z_bust = l.z;
+    double best = -1, prev_z = kNaN, prev_breadth = kNaN;
+    for (const auto& l : torso) {
+      if (l.z < z_ax - 0.12 * H || l.z >= z_ax - 4) continue;
+      if (std::isfinite(prev_breadth) && l.breadth > prev_breadth + 10 + (l.z - prev_z)) break;
+      prev_z = l.z, prev_breadth = l.breadth;
+      if (l.girth > best) best = l.girth, z_bust = l.z;
+    }
     const Level l = level_at(z_bust);
     V["bust_height"] = z_bust;
     V["bust_girth"] = l.girth;
@@ -1274,10 +1281,23 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
     std::vector<double> angles(S), target(S);
     for (int j = 0; j < S; ++j) angles[j] = 2 * kPi * j / S, target[j] = radius_at(c.polar, angles[j]);
     // A contour far from the synthesised one is a wrong slice: keep synthesis.
+    // On the torso, synthesis only guesses some girths (the natural waist from
+    // the navel's, the underbust from the bust's), so the synthesised section is
+    // first scaled to the contour's mean radius and compared in shape, with more
+    // latitude than a limb (the arms are kept out of its slices); a scale far
+    // from 1 is a wrong slice too.
+    std::vector<double> now = polar_resample(section_contour(sec.radii, sec.tension), angles);
+    double scale = 1;
+    if (part == 0) {
+      scale = std::accumulate(target.begin(), target.end(), 0.0) /
+              std::max(1.0, std::accumulate(now.begin(), now.end(), 0.0));
+      if (scale < 0.7 || scale > 1.4) continue;
+      for (double& r : now) r *= scale;
+    }
     double dev = 0;
-    const std::vector<double> now = polar_resample(section_contour(sec.radii, sec.tension), angles);
     for (int j = 0; j < S; ++j) dev = std::max(dev, std::abs(now[j] - target[j]) / std::max(now[j], 1.0));
-    if (dev > 0.35) continue;
+    if (dev > (part == 0 ? 0.5 : 0.35)) continue;
+    sec.radii *= scale;  // the fit starts from the scaled section
     fit_section(sec, angles, target, fit);
     (void)H;
     if (fits) fits->push_back(fit);
