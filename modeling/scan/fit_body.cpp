@@ -720,6 +720,13 @@ void Detector::run() {
     double back = 1e18;
     for (const auto& l : torso)
       if (l.z <= std::min(hollow_z, zc + 0.16 * H) && l.back < back) back = l.back, z_hip = l.z;
+    // A flat seat protrudes about as far over a long stretch, where the scan's
+    // noise picks the level: of the levels within 3 mm of the greatest
+    // protrusion, the fullest (largest girth), as a tape is placed there.
+    double fullest = -1;
+    for (const auto& l : torso)
+      if (l.z <= std::min(hollow_z, zc + 0.16 * H) && l.back < back + 3 && l.girth > fullest)
+        fullest = l.girth, z_hip = l.z;
     const Level l = level_at(z_hip);
     V["hip_height"] = z_hip;
     V["hip_girth"] = l.girth;
