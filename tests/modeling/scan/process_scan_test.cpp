@@ -155,7 +155,25 @@ TEST(ProcessScan, makehuman_scans_from_another_scanner) {
     EXPECT_NEAR(r.measured.values["crotch_height"], t["crotch_height"].get<double>(), 10) << name;
     EXPECT_NEAR(r.measured.values["thigh_girth"], t["thigh_girth"].get<double>(), 15) << name;
     EXPECT_NEAR(r.measured.values["calf_girth"], t["calf_girth"].get<double>(), 10) << name;
+    EXPECT_NEAR(r.measured.values["bust_girth"], t["bust_girth"].get<double>(), 20) << name;
+    EXPECT_NEAR(r.measured.values["waist_girth"], t["waist_girth"].get<double>(), 15) << name;
   }
+}
+
+// In the A-pose this woman's arms join her torso slice just under the armpits,
+// before the gap between them closes (the bust was once taken there, 130 mm too
+// large); her natural waist is a fifth smaller than synthesis guesses from the
+// navel's girth.
+TEST(ProcessScan, makehuman_woman_bust_below_the_arms_and_natural_waist) {
+  SARTOR_REQUIRE_SHARED_DATA(data);
+  const auto base = data / "makehuman" / "mh_dev00_female";
+  const ScanResult r = process_scan(read_scan(base.string() + ".scan.ply").points, {}, "mh_dev00_female");
+  nlohmann::json j;
+  std::ifstream(base.string() + ".json") >> j;
+  const auto& t = j["truth_mm"];
+  EXPECT_NEAR(r.measured.values["bust_girth"], t["bust_girth"].get<double>(), 15);
+  EXPECT_NEAR(r.measured.values["bust_height"], t["bust_level"].get<double>(), 30);
+  EXPECT_NEAR(r.measured.values["waist_girth"], t["waist_girth"].get<double>(), 20);
 }
 
 }  // namespace
