@@ -977,31 +977,61 @@ void Detector::run() {
   {
     for (int s = 0; s < 2; ++s) {
       const double sy = s == 0 ? 1 : -1;
+      // The profile in the coronal band through the arm's axis: further back the
+      // trapezius rises above the shoulder line and hides the break. Each column's
+      // top is its third-highest point (range noise lifts the very highest).
+      const double x_arm = arm[s].p.x();
       std::vector<double> yy, tz;
       for (double y = neck_half + 10; y < neck_half + 0.17 * H; y += 3) {
-        double top = -1e18;
+        double t3[3] = {-1e18, -1e18, -1e18};
         C.for_z(z_ax, 0.9 * H, [&](int i) {
-          if (std::abs(sy * P(i, 1) - y) < 1.5) top = std::max(top, P(i, 2));
+          if (std::abs(sy * P(i, 1) - y) >= 1.5 || std::abs(P(i, 0) - x_arm) > 25) return;
+          const double z = P(i, 2);
+          if (z > t3[0]) t3[2] = t3[1], t3[1] = t3[0], t3[0] = z;
+          else if (z > t3[1]) t3[2] = t3[1], t3[1] = z;
+          else if (z > t3[2]) t3[2] = z;
         });
-        if (top > -1e17) yy.push_back(y), tz.push_back(top);
+        if (t3[2] > -1e17) yy.push_back(y), tz.push_back(t3[2]);
       }
       // Skip the head and the neck: from where the top is below the neck base.
       std::size_t a = 0;
       while (a < yy.size() && tz[a] > z_ce + 0.02 * H) ++a;
       yy.erase(yy.begin(), yy.begin() + a), tz.erase(tz.begin(), tz.begin() + a);
-      // The profile breaks twice: at the acromion, from the shoulder line
-      // (sloping about 0.3) onto the deltoid, and then steeply down the arm. The
-      // acromion: where the slope first passes 0.6, from the shoulder's middle out.
+      // The profile is the shoulder line (sloping 0.2-0.6), then past the
+      // acromion the steeper top of the arm (one or two more breaks further
+      // out, the deltoid's and the arm's, by the abduction). The acromion is the
+      // first break of the outer shoulder: where the slope of the profile 15 mm
+      // outside a point exceeds that of the 30 mm inside it by a local maximum
+      // of at least 0.25, onto a descent of at least 0.55. (Breaks of the inner
+      // shoulder, from the flat beside the neck onto the shoulder line, are
+      // milder descents.)
+      auto slope_over = [&](double y0, double y1) {
+        double n = 0, sy_ = 0, sz = 0, syy = 0, syz = 0;
+        for (std::size_t i = 0; i < yy.size(); ++i)
+          if (yy[i] >= y0 - 1e-9 && yy[i] <= y1 + 1e-9)
+            n += 1, sy_ += yy[i], sz += tz[i], syy += yy[i] * yy[i], syz += yy[i] * tz[i];
+        const double v = syy - sy_ * sy_ / std::max(n, 1.0);
+        return n >= 4 && v > 1e-9 ? -(syz - sy_ * sz / n) / v : kNaN;
+      };
+      std::vector<double> bend(yy.size(), kNaN), sr(yy.size(), kNaN), sl(yy.size(), kNaN);
+      for (std::size_t i = 0; i < yy.size(); ++i) {
+        if (yy[i] - yy.front() < 30 || yy.back() - yy[i] < 15) continue;
+        sl[i] = slope_over(yy[i] - 30, yy[i]), sr[i] = slope_over(yy[i], yy[i] + 15);
+        bend[i] = sr[i] - sl[i];
+      }
       int k = -1;
-      for (std::size_t i = yy.size() / 3; i + 2 < yy.size(); ++i)
-        if ((tz[i] - tz[i + 2]) / (yy[i + 2] - yy[i]) > 0.6) {
-          k = int(i + 1);
+      for (std::size_t i = 1; i + 1 < yy.size(); ++i) {
+        if (!std::isfinite(bend[i]) || yy[i] - yy.front() < 0.35 * (yy.back() - yy.front())) continue;
+        const bool peak = !(bend[i - 1] > bend[i]) && !(bend[i + 1] > bend[i]);
+        if (peak && bend[i] >= 0.25 && sr[i] >= 0.55 && sl[i] < 0.65) {
+          k = int(i);
           break;
         }
+      }
       const bool fb = k < 0;
-      acro[s] = fb ? Vec3(0, sy * 0.115 * H, 0.815 * H) : Vec3(0, sy * yy[k], tz[k]);
+      acro[s] = fb ? Vec3(0, sy * 0.115 * H, 0.815 * H) : Vec3(x_arm, sy * yy[k], tz[k]);
       landmark(s == 0 ? "acromion_left" : "acromion_right", acro[s].z(), fb,
-               fb ? "§8 default: 81.5% of stature" : "breakpoint of the shoulder's top profile");
+               fb ? "§8 default: 81.5% of stature" : "knot of a two-line fit to the shoulder's top profile");
     }
     V["acromion_height"] = 0.5 * (acro[0].z() + acro[1].z());
     V["shoulder_breadth"] = std::abs(acro[0].y() - acro[1].y());
