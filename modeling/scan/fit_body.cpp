@@ -898,14 +898,30 @@ void Detector::run() {
         while (kf + 1 < int(zz.size()) && slope(fx, kf) < -0.25) ++kf;
       }
     }
+    // The back may step forward twice: the trapezius rising onto the shoulders'
+    // back, then (after a short upright stretch) the neck's own back line; or
+    // once, over a shelf where the back meets the neck. The cervicale is the foot
+    // of the last step (a run of rows steeper than 0.6 holding one steeper than
+    // 0.8): the last row of the stretch below it that stays within 1.5 mm of the
+    // foot's depth. Its depth is the step's first rise carried down to it (over a
+    // shelf, the neck's back, not the shoulders').
+    int kb_rise = -1;
     {
-      double steep = 0.8;
-      int at = -1;
-      for (std::size_t i = 0; i < zz.size(); ++i)
-        if (zz[i] > z_ax + 0.04 * H && zz[i] < 0.92 * H && slope(bx, i) > steep) steep = slope(bx, i), at = int(i);
-      if (at >= 0) {
-        kb = at;
-        while (kb > 0 && slope(bx, kb) > 0.6) --kb;
+      int run_start = -1;
+      bool run_steep = false;
+      for (std::size_t i = 0; i <= zz.size(); ++i) {
+        const bool in = i < zz.size() && zz[i] > z_ax + 0.04 * H && zz[i] < 0.92 * H && slope(bx, i) > 0.6;
+        if (in) {
+          if (run_start < 0) run_start = int(i), run_steep = false;
+          run_steep = run_steep || slope(bx, i) > 0.8;
+        } else if (run_start >= 0) {
+          if (run_steep) kb_rise = run_start;
+          run_start = -1;
+        }
+      }
+      if (kb_rise > 0) {
+        kb = kb_rise - 1;
+        while (kb + 1 < kb_rise + 3 && kb + 1 < int(zz.size()) && std::abs(bx[kb + 1] - bx[kb_rise - 1]) < 1.5) ++kb;
       }
     }
     const bool ffb = kf < 0;
@@ -914,6 +930,8 @@ void Detector::run() {
     z_ce = bfb ? 0.855 * H : zz[kb];
     x_su = ffb ? 0 : fx[kf];
     x_ce = bfb ? 0 : bx[kb];
+    if (!bfb && kb + 2 < int(zz.size()))
+      x_ce = std::max(x_ce, bx[kb + 1] - (bx[kb + 2] - bx[kb + 1]) / (zz[kb + 2] - zz[kb + 1]) * (zz[kb + 1] - zz[kb]));
     // A rounded upper back rises onto the neck without a step: the steepest part
     // of its profile lies below the jugular notch, which the cervicale never
     // does. Then the cervicale stands at its usual height above the notch.
@@ -951,12 +969,23 @@ void Detector::run() {
     const Plane pm = plane_with(nb_c + 32 * hs * nb_n + 6 * hs * Vec3::UnitX(), nb_n, d);
     Contour m = contour_of(slab(C, pm, 2.0, std::min(0.05 * H, 0.7 * d.norm())));
     if (!m.ok) throw InvalidInputError("no neck found above the shoulders");
-    V["neck_girth"] = m.girth();
+    // The girth square to the neck's axis, which the plane of the neck points
+    // only approximates: the least over tilts of up to 12 degrees about the
+    // lateral axis (an oblique cut is longer).
+    double neck_g = m.girth();
+    for (double tilt : {-12.0, -6.0, 6.0, 12.0}) {
+      const Eigen::AngleAxisd turn(tilt * kPi / 180, Vec3::UnitY());
+      const Plane pt = plane_with(pm.c, turn * nb_n, turn * d);
+      const Contour mt = contour_of(slab(C, pt, 2.0, std::min(0.05 * H, 0.7 * d.norm())));
+      if (mt.ok && mt.polar.holes <= m.polar.holes + mt.polar.bins() / 8) neck_g = std::min(neck_g, mt.girth());
+    }
+    V["neck_girth"] = neck_g;
   }
   // Head: its largest horizontal girth (the brow ring).
   {
+    // From above the neck's top (the shoulders of a short neck reach 0.86 H).
     double best = 0, len = 0, br = 0;
-    for (double z = 0.86 * H; z < 0.96 * H; z += 3) {
+    for (double z = std::max(0.86 * H, nb_c.z() + 70 * H / 1700.0); z < 0.96 * H; z += 3) {
       const Slab q = slab(C, horizontal(z), 1.5, 0.13 * H);
       if (q.rows() < 20) continue;
       const auto comps = components(q, 8);
@@ -1158,7 +1187,7 @@ void Detector::run() {
     // spread: bench_scan in the README. Synthesis takes its priors instead.)
     static const std::set<std::string> kUntrusted = {
         "vertical_trunk_girth", "crotch_length", "shoulder_length", "neck_base_girth",
-        "neck_girth", "arm_length", "upper_arm_length"};
+        "arm_length", "upper_arm_length"};
     if (kUntrusted.count(m.name)) continue;
     if (!m.ansur.empty() && V.count(m.name) && std::isfinite(V[m.name])) A[m.ansur] = V[m.name];
   }
