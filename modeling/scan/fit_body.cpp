@@ -1089,6 +1089,8 @@ void Detector::run() {
   // are the narrowest places of the upper and the lower half.
   {
     double upper = 0, arm_len = 0, wrist = 0, biceps = 0, forearm = 0, hand_len = 0, hand_br = 0;
+    bool elbow_default[2] = {false, false};
+    double elbow_z[2] = {0, 0};
     for (int s = 0; s < 2; ++s) {
       const ArmAxis& a = arm[s];
       // The axis point at the acromion's height and the far end of the arm.
@@ -1122,8 +1124,45 @@ void Detector::run() {
       };
       const int ie = argmin_in(0.35, 0.55), iw = argmin_in(0.62, 0.85);
       if (ie < 0 || iw < 0) throw InvalidInputError("an arm is missing or broken: not a whole standing person");
+      // The wrist as a place: the girth keeps falling into a flat hand, but the
+      // breadth is least at the wrist and widens over the hand; the first
+      // section within 1 mm of the least breadth of the lower arm.
+      int iwp = iw;
+      {
+        double wmin = 1e18;
+        for (std::size_t i = 0; i < tt.size(); ++i)
+          if (tt[i] >= 0.62 * t_end && tt[i] <= 0.85 * t_end) wmin = std::min(wmin, ww[i]);
+        for (std::size_t i = 0; i < tt.size(); ++i)
+          if (tt[i] >= 0.62 * t_end && tt[i] <= 0.85 * t_end && ww[i] <= wmin + 1) {
+            iwp = int(i);
+            break;
+          }
+      }
+      // The elbow as a place: the narrowest upper arm only where it is a dip the
+      // forearm's girth rises out of (by 1.5% within a tenth of the arm); an arm
+      // that tapers all the way (the forearm no fuller than the elbow) has the
+      // elbow at the ANSUR II proportion (shoulder-elbow length 0.614 of the
+      // sleeve outseam, both sexes' means), flagged.
+      bool elbow_dip = false;
+      for (std::size_t i = 0; i < tt.size(); ++i)
+        if (tt[i] > tt[ie] && tt[i] <= tt[ie] + 0.1 * t_end && gg[i] >= 1.015 * gg[ie]) elbow_dip = true;
+      elbow_dip = elbow_dip && tt[ie] > 0.36 * t_end;
+      elbow_default[s] = !elbow_dip;
       // Lengths from the acromion along the arm's top line.
-      const double te = tt[ie], tw = tt[iw];
+      const double tw = tt[iwp];
+      double te = tt[ie];
+      if (!elbow_dip) {
+        // The axis point whose distance from the acromion is that share of the
+        // wrist's (bisection along the axis).
+        const double want = 0.614 * (acro[s] - (top + tw * a.d)).norm();
+        double lo = 0, hi = tw;
+        for (int it = 0; it < 40; ++it) {
+          const double mid = 0.5 * (lo + hi);
+          ((acro[s] - (top + mid * a.d)).norm() < want ? lo : hi) = mid;
+        }
+        te = 0.5 * (lo + hi);
+      }
+      elbow_z[s] = (top + te * a.d).z();
       upper += (acro[s] - (top + te * a.d)).norm();
       arm_len += (acro[s] - (top + tw * a.d)).norm();
       wrist += gg[iw];
@@ -1136,6 +1175,10 @@ void Detector::run() {
       biceps += bmax, forearm += fmax, hand_br += hw;
       hand_len += t_end - tw;
     }
+    for (int s = 0; s < 2; ++s)
+      landmark(s == 0 ? "elbow_left" : "elbow_right", elbow_z[s], elbow_default[s],
+               elbow_default[s] ? "§8 default: 0.614 of the acromion-wrist distance (ANSUR II means)"
+                                : "narrowest upper arm, a dip the forearm rises out of");
     V["upper_arm_length"] = upper / 2;
     V["arm_length"] = arm_len / 2;
     V["wrist_girth"] = wrist / 2;
@@ -1186,8 +1229,7 @@ void Detector::run() {
     // (Measured against synthesis truth these err by more than the population's
     // spread: bench_scan in the README. Synthesis takes its priors instead.)
     static const std::set<std::string> kUntrusted = {
-        "vertical_trunk_girth", "crotch_length", "shoulder_length", "neck_base_girth",
-        "arm_length", "upper_arm_length"};
+        "vertical_trunk_girth", "crotch_length", "shoulder_length", "neck_base_girth"};
     if (kUntrusted.count(m.name)) continue;
     if (!m.ansur.empty() && V.count(m.name) && std::isfinite(V[m.name])) A[m.ansur] = V[m.name];
   }
