@@ -1065,22 +1065,13 @@ void Detector::run() {
     V["acromion_height"] = 0.5 * (acro[0].z() + acro[1].z());
     V["shoulder_breadth"] = std::abs(acro[0].y() - acro[1].y());
     A["biacromialbreadth"] = V["shoulder_breadth"];
-    // Shoulder length: from the side of the neck to the acromion, over the top.
+    // Shoulder length: from the side neck point (the lateral point of the neck
+    // base section) to the acromion. The shoulder's top between them is nearly
+    // straight (the model's tape runs over one ring between them): the chord.
     double sl = 0;
     for (int s = 0; s < 2; ++s) {
-      const double sy = s == 0 ? 1 : -1;
-      Vec2 prev(neck_half, kNaN);
-      double L = 0;
-      for (double y = neck_half; y <= std::abs(acro[s].y()) + 1e-9; y += 4) {
-        double top = -1e18;
-        C.for_z(z_ax, 0.95 * H, [&](int i) {
-          if (std::abs(sy * P(i, 1) - y) < 2 && std::abs(P(i, 0)) < 0.08 * H) top = std::max(top, P(i, 2));
-        });
-        if (top < -1e17) continue;
-        if (std::isfinite(prev.y())) L += std::hypot(y - prev.x(), top - prev.y());
-        prev = Vec2(y, top);
-      }
-      sl += L;
+      const Vec3 side_neck(nb_c.x(), (s == 0 ? 1 : -1) * neck_half, nb_c.z());
+      sl += (acro[s] - side_neck).norm();
     }
     V["shoulder_length"] = sl / 2;
   }
