@@ -902,9 +902,9 @@ void Detector::run() {
     // back, then (after a short upright stretch) the neck's own back line; or
     // once, over a shelf where the back meets the neck. The cervicale is the foot
     // of the last step (a run of rows steeper than 0.6 holding one steeper than
-    // 0.8): the last row of the stretch below it that stays within 1.5 mm of the
-    // foot's depth. Its depth is the step's first rise carried down to it (over a
-    // shelf, the neck's back, not the shoulders').
+    // 0.8, rising 15 mm or more): the last row of the stretch below it that
+    // stays within 1.5 mm of the foot's depth. Its depth is the step's first
+    // rise carried down to it (over a shelf, the neck's back, not the shoulders').
     int kb_rise = -1;
     {
       int run_start = -1;
@@ -915,7 +915,8 @@ void Detector::run() {
           if (run_start < 0) run_start = int(i), run_steep = false;
           run_steep = run_steep || slope(bx, i) > 0.8;
         } else if (run_start >= 0) {
-          if (run_steep) kb_rise = run_start;
+          // A step, not a ripple: it carries the back at least 15 mm forward.
+          if (run_steep && run_start > 0 && bx[i - 1] - bx[run_start - 1] >= 15) kb_rise = run_start;
           run_start = -1;
         }
       }

@@ -47,6 +47,14 @@ void expect_close(const Case& c, const ScanResult& r) {
   EXPECT_NEAR(m["head_girth"], t["head_girth"], 6);
   EXPECT_NEAR(m["calf_girth"], t["calf_girth"], 8);
   EXPECT_NEAR(m["knee_girth"], t["knee_girth"], 8);
+  // Shoulders, arms and neck: the acromion at the shoulder's corner (it was
+  // found 10-30 mm inside it), the wrist where the hand widens (it was 40 mm
+  // down the hand), the neck girth from the cloud (synthesis took a prior).
+  EXPECT_NEAR(m["shoulder_breadth"], t["shoulder_breadth"], 10);
+  EXPECT_NEAR(m["acromion_height"], t["acromion_height"], 8);
+  EXPECT_NEAR(m["cervicale_height"], t["cervicale_height"], 10);
+  EXPECT_NEAR(m["arm_length"], t["arm_length"], 15);
+  EXPECT_NEAR(m["neck_girth"], t["neck_girth"], 10);
 }
 
 TEST(ProcessScan, synthetic_woman_is_measured_and_modelled) {
