@@ -912,14 +912,31 @@ void Detector::run() {
         while (kf + 1 < int(zz.size()) && slope(fx, kf) < -0.25) ++kf;
       }
     }
+    // The back may step forward twice: the trapezius rising onto the shoulders'
+    // back, then (after a short upright stretch) the neck's own back line; or
+    // once, over a shelf where the back meets the neck. The cervicale is the foot
+    // of the last step (a run of rows steeper than 0.6 holding one steeper than
+    // 0.8, rising 15 mm or more): the last row of the stretch below it that
+    // stays within 1.5 mm of the foot's depth. Its depth is the step's first
+    // rise carried down to it (over a shelf, the neck's back, not the shoulders').
+    int kb_rise = -1;
     {
-      double steep = 0.8;
-      int at = -1;
-      for (std::size_t i = 0; i < zz.size(); ++i)
-        if (zz[i] > z_ax + 0.04 * H && zz[i] < 0.92 * H && slope(bx, i) > steep) steep = slope(bx, i), at = int(i);
-      if (at >= 0) {
-        kb = at;
-        while (kb > 0 && slope(bx, kb) > 0.6) --kb;
+      int run_start = -1;
+      bool run_steep = false;
+      for (std::size_t i = 0; i <= zz.size(); ++i) {
+        const bool in = i < zz.size() && zz[i] > z_ax + 0.04 * H && zz[i] < 0.92 * H && slope(bx, i) > 0.6;
+        if (in) {
+          if (run_start < 0) run_start = int(i), run_steep = false;
+          run_steep = run_steep || slope(bx, i) > 0.8;
+        } else if (run_start >= 0) {
+          // A step, not a ripple: it carries the back at least 15 mm forward.
+          if (run_steep && run_start > 0 && bx[i - 1] - bx[run_start - 1] >= 15) kb_rise = run_start;
+          run_start = -1;
+        }
+      }
+      if (kb_rise > 0) {
+        kb = kb_rise - 1;
+        while (kb + 1 < kb_rise + 3 && kb + 1 < int(zz.size()) && std::abs(bx[kb + 1] - bx[kb_rise - 1]) < 1.5) ++kb;
       }
     }
     const bool ffb = kf < 0;
@@ -928,6 +945,8 @@ void Detector::run() {
     z_ce = bfb ? 0.855 * H : zz[kb];
     x_su = ffb ? 0 : fx[kf];
     x_ce = bfb ? 0 : bx[kb];
+    if (!bfb && kb + 2 < int(zz.size()))
+      x_ce = std::max(x_ce, bx[kb + 1] - (bx[kb + 2] - bx[kb + 1]) / (zz[kb + 2] - zz[kb + 1]) * (zz[kb + 1] - zz[kb]));
     // A rounded upper back rises onto the neck without a step: the steepest part
     // of its profile lies below the jugular notch, which the cervicale never
     // does. Then the cervicale stands at its usual height above the notch.
@@ -965,12 +984,23 @@ void Detector::run() {
     const Plane pm = plane_with(nb_c + 32 * hs * nb_n + 6 * hs * Vec3::UnitX(), nb_n, d);
     Contour m = contour_of(slab(C, pm, 2.0, std::min(0.05 * H, 0.7 * d.norm())));
     if (!m.ok) throw InvalidInputError("no neck found above the shoulders");
-    V["neck_girth"] = m.girth();
+    // The girth square to the neck's axis, which the plane of the neck points
+    // only approximates: the least over tilts of up to 12 degrees about the
+    // lateral axis (an oblique cut is longer).
+    double neck_g = m.girth();
+    for (double tilt : {-12.0, -6.0, 6.0, 12.0}) {
+      const Eigen::AngleAxisd turn(tilt * kPi / 180, Vec3::UnitY());
+      const Plane pt = plane_with(pm.c, turn * nb_n, turn * d);
+      const Contour mt = contour_of(slab(C, pt, 2.0, std::min(0.05 * H, 0.7 * d.norm())));
+      if (mt.ok && mt.polar.holes <= m.polar.holes + mt.polar.bins() / 8) neck_g = std::min(neck_g, mt.girth());
+    }
+    V["neck_girth"] = neck_g;
   }
   // Head: its largest horizontal girth (the brow ring).
   {
+    // From above the neck's top (the shoulders of a short neck reach 0.86 H).
     double best = 0, len = 0, br = 0;
-    for (double z = 0.86 * H; z < 0.96 * H; z += 3) {
+    for (double z = std::max(0.86 * H, nb_c.z() + 70 * H / 1700.0); z < 0.96 * H; z += 3) {
       const Slab q = slab(C, horizontal(z), 1.5, 0.13 * H);
       if (q.rows() < 20) continue;
       const auto comps = components(q, 8);
@@ -991,51 +1021,72 @@ void Detector::run() {
   {
     for (int s = 0; s < 2; ++s) {
       const double sy = s == 0 ? 1 : -1;
+      // The profile in the coronal band through the arm's axis: further back the
+      // trapezius rises above the shoulder line and hides the break. Each column's
+      // top is its third-highest point (range noise lifts the very highest).
+      const double x_arm = arm[s].p.x();
       std::vector<double> yy, tz;
       for (double y = neck_half + 10; y < neck_half + 0.17 * H; y += 3) {
-        double top = -1e18;
+        double t3[3] = {-1e18, -1e18, -1e18};
         C.for_z(z_ax, 0.9 * H, [&](int i) {
-          if (std::abs(sy * P(i, 1) - y) < 1.5) top = std::max(top, P(i, 2));
+          if (std::abs(sy * P(i, 1) - y) >= 1.5 || std::abs(P(i, 0) - x_arm) > 25) return;
+          const double z = P(i, 2);
+          if (z > t3[0]) t3[2] = t3[1], t3[1] = t3[0], t3[0] = z;
+          else if (z > t3[1]) t3[2] = t3[1], t3[1] = z;
+          else if (z > t3[2]) t3[2] = z;
         });
-        if (top > -1e17) yy.push_back(y), tz.push_back(top);
+        if (t3[2] > -1e17) yy.push_back(y), tz.push_back(t3[2]);
       }
       // Skip the head and the neck: from where the top is below the neck base.
       std::size_t a = 0;
       while (a < yy.size() && tz[a] > z_ce + 0.02 * H) ++a;
       yy.erase(yy.begin(), yy.begin() + a), tz.erase(tz.begin(), tz.begin() + a);
-      // The profile breaks twice: at the acromion, from the shoulder line
-      // (sloping about 0.3) onto the deltoid, and then steeply down the arm. The
-      // acromion: where the slope first passes 0.6, from the shoulder's middle out.
+      // The profile is the shoulder line (sloping 0.2-0.6), then past the
+      // acromion the steeper top of the arm (one or two more breaks further
+      // out, the deltoid's and the arm's, by the abduction). The acromion is the
+      // first break of the outer shoulder: where the slope of the profile 15 mm
+      // outside a point exceeds that of the 30 mm inside it by a local maximum
+      // of at least 0.25, onto a descent of at least 0.55. (Breaks of the inner
+      // shoulder, from the flat beside the neck onto the shoulder line, are
+      // milder descents.)
+      auto slope_over = [&](double y0, double y1) {
+        double n = 0, sy_ = 0, sz = 0, syy = 0, syz = 0;
+        for (std::size_t i = 0; i < yy.size(); ++i)
+          if (yy[i] >= y0 - 1e-9 && yy[i] <= y1 + 1e-9)
+            n += 1, sy_ += yy[i], sz += tz[i], syy += yy[i] * yy[i], syz += yy[i] * tz[i];
+        const double v = syy - sy_ * sy_ / std::max(n, 1.0);
+        return n >= 4 && v > 1e-9 ? -(syz - sy_ * sz / n) / v : kNaN;
+      };
+      std::vector<double> bend(yy.size(), kNaN), sr(yy.size(), kNaN), sl(yy.size(), kNaN);
+      for (std::size_t i = 0; i < yy.size(); ++i) {
+        if (yy[i] - yy.front() < 30 || yy.back() - yy[i] < 15) continue;
+        sl[i] = slope_over(yy[i] - 30, yy[i]), sr[i] = slope_over(yy[i], yy[i] + 15);
+        bend[i] = sr[i] - sl[i];
+      }
       int k = -1;
-      for (std::size_t i = yy.size() / 3; i + 2 < yy.size(); ++i)
-        if ((tz[i] - tz[i + 2]) / (yy[i + 2] - yy[i]) > 0.6) {
-          k = int(i + 1);
+      for (std::size_t i = 1; i + 1 < yy.size(); ++i) {
+        if (!std::isfinite(bend[i]) || yy[i] - yy.front() < 0.35 * (yy.back() - yy.front())) continue;
+        const bool peak = !(bend[i - 1] > bend[i]) && !(bend[i + 1] > bend[i]);
+        if (peak && bend[i] >= 0.25 && sr[i] >= 0.55 && sl[i] < 0.65) {
+          k = int(i);
           break;
         }
+      }
       const bool fb = k < 0;
-      acro[s] = fb ? Vec3(0, sy * 0.115 * H, 0.815 * H) : Vec3(0, sy * yy[k], tz[k]);
+      acro[s] = fb ? Vec3(0, sy * 0.115 * H, 0.815 * H) : Vec3(x_arm, sy * yy[k], tz[k]);
       landmark(s == 0 ? "acromion_left" : "acromion_right", acro[s].z(), fb,
-               fb ? "§8 default: 81.5% of stature" : "breakpoint of the shoulder's top profile");
+               fb ? "§8 default: 81.5% of stature" : "knot of a two-line fit to the shoulder's top profile");
     }
     V["acromion_height"] = 0.5 * (acro[0].z() + acro[1].z());
     V["shoulder_breadth"] = std::abs(acro[0].y() - acro[1].y());
     A["biacromialbreadth"] = V["shoulder_breadth"];
-    // Shoulder length: from the side of the neck to the acromion, over the top.
+    // Shoulder length: from the side neck point (the lateral point of the neck
+    // base section) to the acromion. The shoulder's top between them is nearly
+    // straight (the model's tape runs over one ring between them): the chord.
     double sl = 0;
     for (int s = 0; s < 2; ++s) {
-      const double sy = s == 0 ? 1 : -1;
-      Vec2 prev(neck_half, kNaN);
-      double L = 0;
-      for (double y = neck_half; y <= std::abs(acro[s].y()) + 1e-9; y += 4) {
-        double top = -1e18;
-        C.for_z(z_ax, 0.95 * H, [&](int i) {
-          if (std::abs(sy * P(i, 1) - y) < 2 && std::abs(P(i, 0)) < 0.08 * H) top = std::max(top, P(i, 2));
-        });
-        if (top < -1e17) continue;
-        if (std::isfinite(prev.y())) L += std::hypot(y - prev.x(), top - prev.y());
-        prev = Vec2(y, top);
-      }
-      sl += L;
+      const Vec3 side_neck(nb_c.x(), (s == 0 ? 1 : -1) * neck_half, nb_c.z());
+      sl += (acro[s] - side_neck).norm();
     }
     V["shoulder_length"] = sl / 2;
   }
@@ -1044,6 +1095,8 @@ void Detector::run() {
   // are the narrowest places of the upper and the lower half.
   {
     double upper = 0, arm_len = 0, wrist = 0, biceps = 0, forearm = 0, hand_len = 0, hand_br = 0;
+    bool elbow_default[2] = {false, false};
+    double elbow_z[2] = {0, 0};
     for (int s = 0; s < 2; ++s) {
       const ArmAxis& a = arm[s];
       // The axis point at the acromion's height and the far end of the arm.
@@ -1077,8 +1130,45 @@ void Detector::run() {
       };
       const int ie = argmin_in(0.35, 0.55), iw = argmin_in(0.62, 0.85);
       if (ie < 0 || iw < 0) throw InvalidInputError("an arm is missing or broken: not a whole standing person");
+      // The wrist as a place: the girth keeps falling into a flat hand, but the
+      // breadth is least at the wrist and widens over the hand; the first
+      // section within 1 mm of the least breadth of the lower arm.
+      int iwp = iw;
+      {
+        double wmin = 1e18;
+        for (std::size_t i = 0; i < tt.size(); ++i)
+          if (tt[i] >= 0.62 * t_end && tt[i] <= 0.85 * t_end) wmin = std::min(wmin, ww[i]);
+        for (std::size_t i = 0; i < tt.size(); ++i)
+          if (tt[i] >= 0.62 * t_end && tt[i] <= 0.85 * t_end && ww[i] <= wmin + 1) {
+            iwp = int(i);
+            break;
+          }
+      }
+      // The elbow as a place: the narrowest upper arm only where it is a dip the
+      // forearm's girth rises out of (by 1.5% within a tenth of the arm); an arm
+      // that tapers all the way (the forearm no fuller than the elbow) has the
+      // elbow at the ANSUR II proportion (shoulder-elbow length 0.614 of the
+      // sleeve outseam, both sexes' means), flagged.
+      bool elbow_dip = false;
+      for (std::size_t i = 0; i < tt.size(); ++i)
+        if (tt[i] > tt[ie] && tt[i] <= tt[ie] + 0.1 * t_end && gg[i] >= 1.015 * gg[ie]) elbow_dip = true;
+      elbow_dip = elbow_dip && tt[ie] > 0.36 * t_end;
+      elbow_default[s] = !elbow_dip;
       // Lengths from the acromion along the arm's top line.
-      const double te = tt[ie], tw = tt[iw];
+      const double tw = tt[iwp];
+      double te = tt[ie];
+      if (!elbow_dip) {
+        // The axis point whose distance from the acromion is that share of the
+        // wrist's (bisection along the axis).
+        const double want = 0.614 * (acro[s] - (top + tw * a.d)).norm();
+        double lo = 0, hi = tw;
+        for (int it = 0; it < 40; ++it) {
+          const double mid = 0.5 * (lo + hi);
+          ((acro[s] - (top + mid * a.d)).norm() < want ? lo : hi) = mid;
+        }
+        te = 0.5 * (lo + hi);
+      }
+      elbow_z[s] = (top + te * a.d).z();
       upper += (acro[s] - (top + te * a.d)).norm();
       arm_len += (acro[s] - (top + tw * a.d)).norm();
       wrist += gg[iw];
@@ -1091,6 +1181,10 @@ void Detector::run() {
       biceps += bmax, forearm += fmax, hand_br += hw;
       hand_len += t_end - tw;
     }
+    for (int s = 0; s < 2; ++s)
+      landmark(s == 0 ? "elbow_left" : "elbow_right", elbow_z[s], elbow_default[s],
+               elbow_default[s] ? "§8 default: 0.614 of the acromion-wrist distance (ANSUR II means)"
+                                : "narrowest upper arm, a dip the forearm rises out of");
     V["upper_arm_length"] = upper / 2;
     V["arm_length"] = arm_len / 2;
     V["wrist_girth"] = wrist / 2;
@@ -1141,8 +1235,7 @@ void Detector::run() {
     // (Measured against synthesis truth these err by more than the population's
     // spread: bench_scan in the README. Synthesis takes its priors instead.)
     static const std::set<std::string> kUntrusted = {
-        "vertical_trunk_girth", "crotch_length", "shoulder_length", "neck_base_girth",
-        "neck_girth", "arm_length", "upper_arm_length"};
+        "vertical_trunk_girth", "crotch_length", "shoulder_length", "neck_base_girth"};
     if (kUntrusted.count(m.name)) continue;
     if (!m.ansur.empty() && V.count(m.name) && std::isfinite(V[m.name])) A[m.ansur] = V[m.name];
   }
