@@ -1,7 +1,11 @@
 #include "modeling/body/build_mesh.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
+
+#include "modeling/body/check_mesh.h"
 
 #include "modeling/core/errors.h"
 #include "modeling/core/section_geometry.h"
@@ -137,7 +141,7 @@ BodyRings evaluate_rings(const FeatureModel& model, const BodyTemplate& tmpl) {
   return out;
 }
 
-TriMesh assemble_mesh(const BodyRings& rings, const BodyTemplate& tmpl) {
+TriMesh assemble_ring_mesh(const BodyRings& rings, const BodyTemplate& tmpl) {
   TriMesh mesh;
   mesh.vertices.resize(tmpl.vertex_count(), 3);
   const auto& src = tmpl.sources();
@@ -148,6 +152,62 @@ TriMesh assemble_mesh(const BodyRings& rings, const BodyTemplate& tmpl) {
     else mesh.vertices.row(v) = rings.points[s.part][s.ring].row(s.sample);
   }
   mesh.faces = tmpl.faces();
+  return mesh;
+}
+
+UntangleReport untangle_mesh(TriMesh& mesh, double step, int max_rounds) {
+  if (!(step > 0 && step <= 1)) throw InvalidInputError("untangle_mesh: step must lie in (0, 1]");
+  UntangleReport rep;
+  const int nv = int(mesh.vertices.rows());
+  // Every intersecting pair is wanted: each of its faces' vertices moves.
+  const CheckMeshOptions all_pairs{.max_reported_pairs = std::numeric_limits<int>::max()};
+  MeshCheck check = check_mesh(mesh, all_pairs);
+  rep.initial_crossings = rep.final_crossings = check.self_intersections;
+  if (check.self_intersections == 0) return rep;
+
+  std::vector<std::vector<int>> neighbours(nv);
+  for (int f = 0; f < mesh.faces.rows(); ++f)
+    for (int j = 0; j < 3; ++j) {
+      const int a = mesh.faces(f, j), b = mesh.faces(f, (j + 1) % 3);
+      neighbours[a].push_back(b);
+      neighbours[b].push_back(a);
+    }
+  for (auto& n : neighbours) {
+    std::sort(n.begin(), n.end());
+    n.erase(std::unique(n.begin(), n.end()), n.end());
+  }
+
+  const Points start = mesh.vertices;
+  std::vector<char> involved(nv);
+  while (check.self_intersections > 0 && rep.rounds < max_rounds) {
+    std::fill(involved.begin(), involved.end(), 0);
+    for (const auto& [a, b] : check.intersecting_pairs)
+      for (int f : {a, b})
+        for (int j = 0; j < 3; ++j) involved[mesh.faces(f, j)] = 1;
+    Points next = mesh.vertices;
+    for (int v = 0; v < nv; ++v) {
+      if (!involved[v] || neighbours[v].empty()) continue;
+      Vec3 mean = Vec3::Zero();
+      for (int u : neighbours[v]) mean += mesh.vertices.row(u).transpose();
+      mean /= double(neighbours[v].size());
+      next.row(v) += step * (mean.transpose() - mesh.vertices.row(v));
+    }
+    mesh.vertices = std::move(next);
+    ++rep.rounds;
+    check = check_mesh(mesh, all_pairs);
+  }
+  rep.final_crossings = check.self_intersections;
+  for (int v = 0; v < nv; ++v) {
+    const double d = (mesh.vertices.row(v) - start.row(v)).norm();
+    rep.moved_vertices += d > 0;
+    rep.max_shift_mm = std::max(rep.max_shift_mm, d);
+  }
+  return rep;
+}
+
+TriMesh assemble_mesh(const BodyRings& rings, const BodyTemplate& tmpl) {
+  TriMesh mesh = assemble_ring_mesh(rings, tmpl);
+  untangle_mesh(mesh);
   return mesh;
 }
 

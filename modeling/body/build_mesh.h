@@ -27,12 +27,37 @@ struct BodyRings {
 BodyRings evaluate_rings(const FeatureModel& model,
                          const BodyTemplate& tmpl = BodyTemplate::builtin());
 
-/// \brief The body mesh: template connectivity, positions from the rings.
+/// \brief The body mesh: template connectivity, positions from the rings, then
+/// untangle_mesh where the rings' surface passes through itself (the armhole band
+/// against a deep chest, tilted shoulder and neck rings, a thigh against a deep, low
+/// buttock). Every other vertex is its ring sample exactly.
 /// \return #V by 3 vertices (mm) and the template's faces
 TriMesh build_mesh(const FeatureModel& model, const BodyTemplate& tmpl = BodyTemplate::builtin());
 
-/// The same mesh from already evaluated rings.
+/// The same mesh from already evaluated rings (untangled as build_mesh does).
 TriMesh assemble_mesh(const BodyRings& rings, const BodyTemplate& tmpl = BodyTemplate::builtin());
+
+/// The rings' surface as it is: every vertex its ring sample, seam point or pole,
+/// self-intersections included.
+TriMesh assemble_ring_mesh(const BodyRings& rings, const BodyTemplate& tmpl = BodyTemplate::builtin());
+
+/// What untangle_mesh did.
+struct UntangleReport {
+  int initial_crossings = 0;  ///< intersecting face pairs before
+  int final_crossings = 0;    ///< and after (0 unless max_rounds ran out)
+  int rounds = 0;             ///< relaxation rounds run
+  int moved_vertices = 0;     ///< vertices that moved
+  double max_shift_mm = 0;    ///< largest distance a vertex moved
+};
+
+/// \brief Removes self-intersections by local relaxation: while faces intersect,
+/// every vertex of an intersecting face moves a fraction `step` of the way to the
+/// mean of its edge neighbours (umbrella Laplacian, all at once), which flattens a
+/// fold and draws two crossing sheets apart at their crease. Connectivity is
+/// untouched and vertices of faces that do not intersect never move.
+/// \param step fraction of the way to the neighbours' mean per round, in (0, 1]
+/// \param max_rounds give up after this many rounds (the mesh keeps its last positions)
+UntangleReport untangle_mesh(TriMesh& mesh, double step = 0.2, int max_rounds = 40);
 
 /// \brief The body as an OpenMesh mesh (a copy of the template with this body's
 /// positions).

@@ -181,7 +181,8 @@ bool triangles_meet(const ITri& a, const ITri& b, const INormal& na, const INorm
 
 // ---- broad phase: a uniform grid of face boxes --------------------------------------
 
-int count_self_intersections(const Points& v, const Faces& f) {
+int count_self_intersections(const Points& v, const Faces& f, int max_pairs,
+                              std::vector<std::pair<int, int>>& pairs) {
   const auto nf = static_cast<std::size_t>(f.rows());
   const auto nv = static_cast<std::size_t>(v.rows());
 
@@ -289,7 +290,9 @@ int count_self_intersections(const Points& v, const Faces& f) {
             const ITri tj = {q[static_cast<std::size_t>(f(j, 0))],
                              q[static_cast<std::size_t>(f(j, 1))],
                              q[static_cast<std::size_t>(f(j, 2))]};
-            if (triangles_meet(ti, tj, normal[i], normal[j])) ++count;
+            if (!triangles_meet(ti, tj, normal[i], normal[j])) continue;
+            if (count < max_pairs) pairs.emplace_back(int(std::min(i, j)), int(std::max(i, j)));
+            ++count;
           }
         }
       }
@@ -409,7 +412,8 @@ MeshCheck check_mesh(const TriMesh& mesh, const CheckMeshOptions& opts) {
   out.area_mm2 = area2 / 2;
 
   if (opts.find_self_intersections && nf > 1) {
-    out.self_intersections = count_self_intersections(v, f);
+    out.self_intersections =
+        count_self_intersections(v, f, opts.max_reported_pairs, out.intersecting_pairs);
     out.checked_self_intersections = true;
   } else if (opts.find_self_intersections) {
     out.checked_self_intersections = true;

@@ -2,6 +2,8 @@
 /// \file Mesh validity: closed, manifold, Euler characteristic, self-intersections.
 
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "modeling/core/types.h"
 
@@ -21,6 +23,9 @@ struct MeshCheck {
   int nonmanifold_vertices = 0;     ///< referenced vertices whose faces form more than one fan
   bool checked_self_intersections = false;  ///< false when the search was switched off
                                             ///< (self_intersections is then 0)
+  /// The first CheckMeshOptions::max_reported_pairs intersecting face pairs
+  /// (face indices, smaller first), in no particular order.
+  std::vector<std::pair<int, int>> intersecting_pairs;
   /// One line: closed/manifold/oriented, V - E + F, the edge, vertex and
   /// self-intersection counts, volume and area.
   std::string brief_report() const;
@@ -29,6 +34,7 @@ struct MeshCheck {
 /// Options for check_mesh.
 struct CheckMeshOptions {
   bool find_self_intersections = true;  ///< the costly part: a uniform grid of faces
+  int max_reported_pairs = 0;           ///< how many intersecting pairs to list (diagnostics)
 };
 
 /// \brief Check a triangle mesh's topology and, optionally, self-intersections

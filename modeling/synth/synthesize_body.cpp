@@ -897,10 +897,13 @@ SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& op
   };
   solve(opts.max_iterations);
   // The clearance probes sample the arm's rings and bands; faces can still cross
-  // between the samples (a deep chest against the armhole band). The mesh decides:
-  // while arm and torso faces intersect, the shoulder joints move out and the
-  // targets are met again.
-  for (int round = 0; round < kArmRounds && arm_torso_crossings(build_mesh(res.model)) > 0; ++round) {
+  // between the samples (a deep chest against the armhole band). The rings' own
+  // surface decides (build_mesh untangles what crosses after these rounds): while
+  // arm and torso faces intersect, the shoulder joints move out and the targets are
+  // met again.
+  for (int round = 0;
+       round < kArmRounds && arm_torso_crossings(assemble_ring_mesh(evaluate_rings(res.model))) > 0;
+       ++round) {
     q.joint_y_extra += kArmStepMm;
     solve(kArmRoundIterations);
   }

@@ -2,11 +2,12 @@
 // ANSUR II rows reproduce the survey (every catalogue counterpart), how many
 // meshes are free of self-intersections, and the time per body.
 //
-//   build/tests/bench_synth [--per-sex N] [--ansur DIR] [--points P] [--detail 1]
+//   build/tests/bench_synth [--per-sex N] [--ansur DIR] [--points P] [--detail 1|2|3]
 //
 // --detail 1 lists every body that misses a target by more than 2 mm or has
 // self-intersecting faces, with the signed errors; --detail 2 also says between
-// which parts the faces cross (a face belongs to the last part among its vertices).
+// which parts the faces cross (a face belongs to the last part among its vertices);
+// --detail 3 also lists up to 8 crossing face pairs as part:ring:sample per vertex.
 //
 // Without ../shared/data (or --ansur) it draws people from the committed summary.
 #include <fmt/core.h>
@@ -41,13 +42,16 @@ double quantile(std::vector<double> v, double q) {
 int main(int argc, char** argv) {
   int per_sex = 100;
   std::size_t points = 400'000;
-  bool detail = false, detail_parts = false;
+  bool detail = false, detail_parts = false, detail_faces = false;
   std::filesystem::path ansur = std::filesystem::path(SARTOR_SHARED_DATA) / "ansur2";
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--per-sex")) per_sex = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--ansur")) ansur = argv[i + 1];
     else if (!std::strcmp(argv[i], "--points")) points = std::size_t(std::atol(argv[i + 1]));
-    else if (!std::strcmp(argv[i], "--detail")) detail = std::atoi(argv[i + 1]) >= 1, detail_parts = std::atoi(argv[i + 1]) >= 2;
+    else if (!std::strcmp(argv[i], "--detail")) {
+      const int level = std::atoi(argv[i + 1]);
+      detail = level >= 1, detail_parts = level >= 2, detail_faces = level >= 3;
+    }
   }
   const bool have_ansur = std::filesystem::exists(ansur / "ansur2_female_train.csv");
   std::map<std::string, std::vector<double>> errors;
@@ -76,7 +80,8 @@ int main(int argc, char** argv) {
       all_within += all;
       const TriMesh mesh = build_mesh(res.model);
       t0 = std::chrono::steady_clock::now();
-      const int crossing = check_mesh(mesh).self_intersections;
+      const MeshCheck mesh_check = check_mesh(mesh, {.max_reported_pairs = detail_faces ? 8 : 0});
+      const int crossing = mesh_check.self_intersections;
       t_check.push_back(seconds_since(t0));
       clean += crossing == 0;
       if (detail && (!all || crossing > 0)) {
@@ -115,6 +120,19 @@ int main(int argc, char** argv) {
               if (n) fmt::print(stderr, "   {} x {}: {}\n", topo.parts[g].name, topo.parts[h].name, n);
             }
           }
+          // A face as part:ring:sample of each of its vertices (seam i, pole).
+          auto where = [&](int f) {
+            std::string w;
+            for (int j = 0; j < 3; ++j) {
+              const auto& s = src[mesh.faces(f, j)];
+              if (s.seam >= 0) w += fmt::format(" seam{}", s.seam);
+              else if (s.pole_of >= 0) w += fmt::format(" pole:{}", topo.parts[s.pole_of].name);
+              else w += fmt::format(" {}:{}:{}", topo.parts[s.part].name, s.ring, s.sample);
+            }
+            return w;
+          };
+          for (const auto& [a, b] : mesh_check.intersecting_pairs)
+            fmt::print(stderr, "     face{} x{}\n", where(a), where(b));
         }
       }
       if (i % 10 == 0) {  // scanning is the same work for every body: sample it

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "modeling/body/check_mesh.h"
+#include "modeling/core/errors.h"
 #include "modeling/core/section_geometry.h"
 #include "tests/helpers.h"
 #include "tests/modeling/body/fifty_bodies.h"
@@ -46,20 +47,26 @@ void check_shard(int shard, int shards) {
 }
 
 // Searches each body of one shard for self-intersections and lists every body
-// that has any. The goal is none; today about 4.5% of synthesised bodies (mostly
-// men: the armhole band against a deep chest, the tilted shoulder and neck rings,
-// a thigh against a deep, low buttock; bench_synth --detail 2 says which) still
-// have intersecting face pairs, so this guards the rate: at most 2 of a shard's
-// 12-13 bodies. Tighten it to zero when synthesis gets there.
-constexpr int kMaxIntersectingPerShard = 2;
+// that has any. None may: where the rings' surface passes through itself (the
+// armhole band against a deep chest, the tilted shoulder and neck rings, a thigh
+// against a deep, low buttock; bench_synth --detail 2 counts those on the raw ring
+// surface), build_mesh untangles it.
+constexpr int kMaxIntersectingPerShard = 0;
 void check_shard_self_intersections(int shard, int shards) {
   const auto& cases = test::fifty_body_cases();
   const auto [first, last] = test::shard_range(shard, shards);
   std::vector<std::string> intersecting;
   for (int i = first; i < last; ++i) {
     const auto& c = cases[i];
-    const MeshCheck check = check_mesh(build_mesh(test::synthesize_case(c).model));
+    const FeatureModel model = test::synthesize_case(c).model;
+    const TriMesh mesh = build_mesh(model);
+    const MeshCheck check = check_mesh(mesh);
     EXPECT_TRUE(check.checked_self_intersections);
+    // Untangling is local: a few creases, never a part of the body.
+    const TriMesh raw = assemble_ring_mesh(evaluate_rings(model));
+    int moved = 0;
+    for (Eigen::Index v = 0; v < raw.vertices.rows(); ++v) moved += raw.vertices.row(v) != mesh.vertices.row(v);
+    EXPECT_LE(moved, raw.vertices.rows() / 50) << c.label << ": untangling moved " << moved << " vertices";
     if (check.self_intersections != 0)
       intersecting.push_back(c.label + ": " + std::to_string(check.self_intersections) +
                              " intersecting face pairs");
@@ -132,6 +139,48 @@ TEST(BuildMesh, mesh_rings_and_openmesh_agree) {
   }
   // Building twice gives the same positions.
   EXPECT_EQ(build_mesh(model).vertices, a.vertices);
+}
+
+// A closed sphere whose top vertex is pulled out through the bottom: its fan
+// crosses the lower faces until untangle_mesh relaxes it back.
+TEST(UntangleMesh, pulls_a_vertex_back_through_the_surface_and_moves_nothing_else) {
+  TriMesh mesh = test::icosphere(100, 3);
+  Eigen::Index top = 0;
+  mesh.vertices.col(2).maxCoeff(&top);
+  const Points before = mesh.vertices;
+  mesh.vertices(top, 2) = -160;
+  const int crossing = check_mesh(mesh).self_intersections;
+  ASSERT_GT(crossing, 0);
+  const UntangleReport rep = untangle_mesh(mesh);
+  EXPECT_EQ(rep.initial_crossings, crossing);
+  EXPECT_EQ(rep.final_crossings, 0);
+  EXPECT_GT(rep.rounds, 0);
+  const MeshCheck after = check_mesh(mesh);
+  EXPECT_EQ(after.self_intersections, 0) << after.brief_report();
+  EXPECT_TRUE(after.is_closed && after.is_manifold && after.is_consistently_oriented);
+  EXPECT_TRUE(mesh.faces == test::icosphere(100, 3).faces);
+  // Only the pole and the faces it crossed near the bottom moved.
+  int moved = 0;
+  for (Eigen::Index v = 0; v < mesh.vertices.rows(); ++v) {
+    if (mesh.vertices.row(v) == before.row(v)) continue;
+    ++moved;
+    if (v != top) EXPECT_LT(before(v, 2), -60) << "vertex " << v << " moved";
+  }
+  EXPECT_EQ(moved, rep.moved_vertices);
+  EXPECT_LT(moved, 40);
+  EXPECT_GT(mesh.vertices(top, 2), -100) << "the pulled vertex came back inside";
+}
+
+TEST(UntangleMesh, leaves_a_clean_mesh_alone_and_refuses_a_bad_step) {
+  TriMesh mesh = test::icosphere(100, 2);
+  const Points before = mesh.vertices;
+  const UntangleReport rep = untangle_mesh(mesh);
+  EXPECT_EQ(rep.initial_crossings, 0);
+  EXPECT_EQ(rep.rounds, 0);
+  EXPECT_EQ(rep.moved_vertices, 0);
+  EXPECT_EQ(mesh.vertices, before);
+  EXPECT_THROW(untangle_mesh(mesh, 0.0), InvalidInputError);
+  EXPECT_THROW(untangle_mesh(mesh, 1.5), InvalidInputError);
 }
 
 TEST(BuildMesh, torso_rings_pass_through_their_key_points) {
