@@ -178,12 +178,22 @@ UntangleReport untangle_mesh(TriMesh& mesh, double step, int max_rounds) {
   }
 
   const Points start = mesh.vertices;
-  std::vector<char> involved(nv);
-  while (check.self_intersections > 0 && rep.rounds < max_rounds) {
-    std::fill(involved.begin(), involved.end(), 0);
-    for (const auto& [a, b] : check.intersecting_pairs)
-      for (int f : {a, b})
-        for (int j = 0; j < 3; ++j) involved[mesh.faces(f, j)] = 1;
+  // Once clean, a few more rounds over every vertex that took part draw the sheets
+  // apart by more than rounding (0.5 mm of Draco quantisation in the database),
+  // where stopping at the first clean round would leave them touching.
+  constexpr int kSettleRounds = 3;
+  int settle = kSettleRounds;
+  std::vector<char> involved(nv), ever(nv, 0);
+  while ((check.self_intersections > 0 || settle > 0) && rep.rounds < max_rounds) {
+    if (check.self_intersections > 0) {
+      std::fill(involved.begin(), involved.end(), 0);
+      for (const auto& [a, b] : check.intersecting_pairs)
+        for (int f : {a, b})
+          for (int j = 0; j < 3; ++j) involved[mesh.faces(f, j)] = ever[mesh.faces(f, j)] = 1;
+    } else {
+      involved = ever;
+      --settle;
+    }
     Points next = mesh.vertices;
     for (int v = 0; v < nv; ++v) {
       if (!involved[v] || neighbours[v].empty()) continue;

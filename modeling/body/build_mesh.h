@@ -53,8 +53,10 @@ struct UntangleReport {
 /// \brief Removes self-intersections by local relaxation: while faces intersect,
 /// every vertex of an intersecting face moves a fraction `step` of the way to the
 /// mean of its edge neighbours (umbrella Laplacian, all at once), which flattens a
-/// fold and draws two crossing sheets apart at their crease. Connectivity is
-/// untouched and vertices of faces that do not intersect never move.
+/// fold and draws two crossing sheets apart at their crease; once none cross, three
+/// more rounds over the same vertices leave them clear of rounding (the database's
+/// quantisation). Connectivity is untouched, and a vertex no crossing face has
+/// ever held never moves.
 /// \param step fraction of the way to the neighbours' mean per round, in (0, 1]
 /// \param max_rounds give up after this many rounds (the mesh keeps its last positions)
 UntangleReport untangle_mesh(TriMesh& mesh, double step = 0.2, int max_rounds = 40);

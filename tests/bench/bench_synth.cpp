@@ -5,9 +5,11 @@
 //   build/tests/bench_synth [--per-sex N] [--ansur DIR] [--points P] [--detail 1|2|3]
 //
 // --detail 1 lists every body that misses a target by more than 2 mm or has
-// self-intersecting faces, with the signed errors; --detail 2 also says between
-// which parts the faces cross (a face belongs to the last part among its vertices);
-// --detail 3 also lists up to 8 crossing face pairs as part:ring:sample per vertex.
+// self-intersecting faces (on the mesh, or on the rings' own surface before
+// build_mesh untangles it), with the signed errors; --detail 2 also says between
+// which parts the ring surface's faces cross (a face belongs to the last part among
+// its vertices); --detail 3 also lists up to 8 crossing face pairs as
+// part:ring:sample per vertex.
 //
 // Without ../shared/data (or --ansur) it draws people from the committed summary.
 #include <fmt/core.h>
@@ -55,7 +57,8 @@ int main(int argc, char** argv) {
   }
   const bool have_ansur = std::filesystem::exists(ansur / "ansur2_female_train.csv");
   std::map<std::string, std::vector<double>> errors;
-  std::vector<double> t_synth, t_scan, t_check;
+  std::vector<double> t_synth, t_build, t_scan, t_check;
+  std::vector<double> untangled_shift, untangled_moved;
   int bodies = 0, all_within = 0, clean = 0;
   for (Sex sex : {Sex::female, Sex::male}) {
     std::vector<Person> people;
@@ -78,19 +81,32 @@ int main(int argc, char** argv) {
         all &= std::abs(e) <= 2.0;
       }
       all_within += all;
-      const TriMesh mesh = build_mesh(res.model);
       t0 = std::chrono::steady_clock::now();
-      const MeshCheck mesh_check = check_mesh(mesh, {.max_reported_pairs = detail_faces ? 8 : 0});
-      const int crossing = mesh_check.self_intersections;
+      const TriMesh mesh = build_mesh(res.model);
+      t_build.push_back(seconds_since(t0));
+      t0 = std::chrono::steady_clock::now();
+      const int crossing = check_mesh(mesh).self_intersections;
       t_check.push_back(seconds_since(t0));
       clean += crossing == 0;
-      if (detail && (!all || crossing > 0)) {
+      // The rings' own surface, before build_mesh untangles it: where it crosses
+      // itself and how far untangling moved vertices.
+      const TriMesh ring_mesh_before = assemble_ring_mesh(evaluate_rings(res.model));
+      TriMesh ring_mesh = ring_mesh_before;
+      const MeshCheck mesh_check = check_mesh(ring_mesh, {.max_reported_pairs = detail_faces ? 8 : 0});
+      const int ring_crossing = mesh_check.self_intersections;
+      if (ring_crossing > 0) {
+        const UntangleReport rep = untangle_mesh(ring_mesh);
+        untangled_shift.push_back(rep.max_shift_mm);
+        untangled_moved.push_back(rep.moved_vertices);
+      }
+      if (detail && (!all || crossing > 0 || ring_crossing > 0)) {
         std::string misses;
         for (const auto& [name, e] : res.errors)
           if (std::abs(e) > 2.0) misses += fmt::format(" {} {:+.1f} (target {:.0f})", name, e, res.targets.at(name));
-        fmt::print(stderr, "{} {} {}: {} crossing faces;{}\n", sex == Sex::female ? "female" : "male", i,
-                   people[i].id, crossing, misses);
-        if (crossing > 0 && detail_parts) {
+        fmt::print(stderr, "{} {} {}: {} crossing face pairs ({} on the ring surface);{}\n",
+                   sex == Sex::female ? "female" : "male", i, people[i].id, crossing, ring_crossing, misses);
+        if (ring_crossing > 0 && detail_parts) {
+          const TriMesh& mesh = ring_mesh_before;
           const auto& tm = BodyTemplate::builtin();
           const auto& src = tm.sources();
           const auto& topo = builtin_topology();
@@ -154,8 +170,14 @@ int main(int argc, char** argv) {
   fmt::print("\nbodies with every target within 2 mm: {}/{} ({:.1f}%)\n", all_within, bodies,
              100.0 * all_within / bodies);
   fmt::print("meshes free of self-intersections: {}/{} ({:.1f}%)\n", clean, bodies, 100.0 * clean / bodies);
+  fmt::print("ring surfaces crossing themselves before untangling: {}/{}; untangling moved median {:.0f}, "
+             "max {:.0f} vertices, furthest median {:.1f} mm, max {:.1f} mm\n",
+             untangled_shift.size(), bodies, quantile(untangled_moved, 0.5), quantile(untangled_moved, 1.0),
+             quantile(untangled_shift, 0.5), quantile(untangled_shift, 1.0));
   fmt::print("synthesis per body: median {:.0f} ms, p95 {:.0f} ms\n", 1e3 * quantile(t_synth, 0.5),
              1e3 * quantile(t_synth, 0.95));
+  fmt::print("build_mesh (untangling included) per body: median {:.0f} ms, max {:.0f} ms\n",
+             1e3 * quantile(t_build, 0.5), 1e3 * quantile(t_build, 1.0));
   fmt::print("mesh check with self-intersections per body: median {:.0f} ms\n", 1e3 * quantile(t_check, 0.5));
   fmt::print("simulated scan ({} points) per body: median {:.0f} ms\n", points, 1e3 * quantile(t_scan, 0.5));
   return 0;

@@ -62,11 +62,13 @@ void check_shard_self_intersections(int shard, int shards) {
     const TriMesh mesh = build_mesh(model);
     const MeshCheck check = check_mesh(mesh);
     EXPECT_TRUE(check.checked_self_intersections);
-    // Untangling is local: a few creases, never a part of the body.
+    // Untangling is local: a few creases (at most 5% of the vertices), never a part
+    // of the body.
     const TriMesh raw = assemble_ring_mesh(evaluate_rings(model));
     int moved = 0;
     for (Eigen::Index v = 0; v < raw.vertices.rows(); ++v) moved += raw.vertices.row(v) != mesh.vertices.row(v);
-    EXPECT_LE(moved, raw.vertices.rows() / 50) << c.label << ": untangling moved " << moved << " vertices";
+    EXPECT_LE(moved, raw.vertices.rows() / 20) << c.label << ": untangling moved " << moved << " vertices";
+    if (moved > 0) std::cout << "[ untangled ] " << c.label << ": " << moved << " vertices moved\n";
     if (check.self_intersections != 0)
       intersecting.push_back(c.label + ": " + std::to_string(check.self_intersections) +
                              " intersecting face pairs");
@@ -82,16 +84,16 @@ TEST(BuildMesh, fifty_bodies_shard_2_of_4_are_valid_on_the_template) { check_sha
 TEST(BuildMesh, fifty_bodies_shard_3_of_4_are_valid_on_the_template) { check_shard(2, 4); }
 TEST(BuildMesh, fifty_bodies_shard_4_of_4_are_valid_on_the_template) { check_shard(3, 4); }
 
-TEST(BuildMesh, fifty_bodies_shard_1_of_4_have_few_self_intersections) {
+TEST(BuildMesh, fifty_bodies_shard_1_of_4_have_no_self_intersections) {
   check_shard_self_intersections(0, 4);
 }
-TEST(BuildMesh, fifty_bodies_shard_2_of_4_have_few_self_intersections) {
+TEST(BuildMesh, fifty_bodies_shard_2_of_4_have_no_self_intersections) {
   check_shard_self_intersections(1, 4);
 }
-TEST(BuildMesh, fifty_bodies_shard_3_of_4_have_few_self_intersections) {
+TEST(BuildMesh, fifty_bodies_shard_3_of_4_have_no_self_intersections) {
   check_shard_self_intersections(2, 4);
 }
-TEST(BuildMesh, fifty_bodies_shard_4_of_4_have_few_self_intersections) {
+TEST(BuildMesh, fifty_bodies_shard_4_of_4_have_no_self_intersections) {
   check_shard_self_intersections(3, 4);
 }
 
@@ -159,12 +161,14 @@ TEST(UntangleMesh, pulls_a_vertex_back_through_the_surface_and_moves_nothing_els
   EXPECT_EQ(after.self_intersections, 0) << after.brief_report();
   EXPECT_TRUE(after.is_closed && after.is_manifold && after.is_consistently_oriented);
   EXPECT_TRUE(mesh.faces == test::icosphere(100, 3).faces);
-  // Only the pole and the faces it crossed near the bottom moved.
+  // Only the pole's fan and the faces it crossed near the bottom moved.
   int moved = 0;
   for (Eigen::Index v = 0; v < mesh.vertices.rows(); ++v) {
     if (mesh.vertices.row(v) == before.row(v)) continue;
     ++moved;
-    if (v != top) EXPECT_LT(before(v, 2), -60) << "vertex " << v << " moved";
+    if (v != top) {
+      EXPECT_TRUE(before(v, 2) < -60 || before(v, 2) > 90) << "vertex " << v << " moved";
+    }
   }
   EXPECT_EQ(moved, rep.moved_vertices);
   EXPECT_LT(moved, 40);
