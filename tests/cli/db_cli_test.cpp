@@ -239,7 +239,9 @@ TEST_F(DbCli, populate_scan_path_exits_one_exactly_when_it_stores_fewer_than_ask
   EXPECT_EQ(r.code == 1, stored < 2);
   EXPECT_EQ(failed, 10);
   EXPECT_EQ(replaced, 8);
-  if (r.code == 1) EXPECT_NE(r.err.find("reserve ran out"), std::string::npos) << r.err;
+  if (r.code == 1) {
+    EXPECT_NE(r.err.find("reserve ran out"), std::string::npos) << r.err;
+  }
   const RunResult q = sartor("sql \"SELECT status, point_count, error FROM scans\" --json --db " + quote(file));
   ASSERT_EQ(q.code, 0) << q.err;
   const json rows = json::parse(q.out)["rows"];

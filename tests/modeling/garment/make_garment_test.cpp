@@ -174,8 +174,9 @@ TEST(MakeGarment, sewn_seams_are_equal_on_the_patterns_within_1_mm) {
   // And each side is its 3D length.
   for (const auto& p : g.pieces)
     for (const auto& seg : p.segments)
-      if (seg.vertices.size() >= 2)
+      if (seg.vertices.size() >= 2) {
         EXPECT_NEAR(seg.length_2d, seg.length_3d, 0.01) << p.name << "." << seg.name;
+      }
 }
 
 TEST(MakeGarment, armhole_stays_above_the_bust_row) {
