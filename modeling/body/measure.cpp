@@ -204,7 +204,8 @@ double plane_tape(const BodyRings& R, const Vec3& p, const Vec3& q, double outwa
   Vec2 e(cdir.y(), -cdir.x());  // unit normal of the chord on the outward side
   if (e.x() * outward < 0) e = -e;
   // Slice points as (position along the chord, height off it on the outward side),
-  // between the pins' levels.
+  // between the pins' levels. All lie on one side of the chord, so their convex
+  // hull with the two pins is the tape plus the chord.
   std::vector<Vec2> pts{{0, 0}, {L, 0}};
   auto add = [&](const Vec3& v) {
     const Vec2 a = to2(v) - p2;
@@ -216,19 +217,9 @@ double plane_tape(const BodyRings& R, const Vec3& p, const Vec3& q, double outwa
   // The seam runs between the legs near the plane of a pin at the crotch: its
   // points count as they are.
   for (int i = 0; i < R.seam.rows(); ++i) add(R.seam.row(i).transpose());
-  std::sort(pts.begin(), pts.end(), [](const Vec2& a, const Vec2& b) { return a.x() < b.x(); });
-  std::vector<Vec2> chain;
-  for (const auto& v : pts) {
-    while (chain.size() >= 2) {
-      const Vec2 a = chain[chain.size() - 2], b = chain.back();
-      if ((b - a).x() * (v - a).y() - (b - a).y() * (v - a).x() >= 0) chain.pop_back();
-      else break;
-    }
-    chain.push_back(v);
-  }
-  double len = 0;
-  for (std::size_t i = 1; i < chain.size(); ++i) len += (chain[i] - chain[i - 1]).norm();
-  return len;
+  Points2 hull_in(Eigen::Index(pts.size()), 2);
+  for (std::size_t i = 0; i < pts.size(); ++i) hull_in.row(Eigen::Index(i)) = pts[i].transpose();
+  return hull_perimeter(hull_in) - L;
 }
 
 // The vertical trunk tape through its four pins: shoulder, bust point, crotch,
