@@ -9,6 +9,7 @@
 #include <functional>
 #include <map>
 #include <numbers>
+#include <optional>
 #include <set>
 #include <unordered_map>
 
@@ -410,8 +411,13 @@ struct PieceSpec {
     double v_apex;
     bool along_row = false;
   };
-  std::vector<std::array<DartSpec, 2>> darts;  // candidate pairs, in order of use
+  std::vector<std::vector<DartSpec>> darts;  // candidate groups (a pair, or one), in order of use
   bool mirrored = false;  // symmetric about centre_u: automatic darts come in mirrored pairs
+};
+
+// Two boundary segments to be sewn together.
+struct SeamSpec {
+  std::string piece_a, segment_a, piece_b, segment_b;
 };
 
 bool has_tag(const Tags& t, const std::string& s) {
@@ -503,40 +509,22 @@ class GarmentBuilder {
     Garment g;
     g.type = opts_.type;
     std::vector<PieceSpec> specs;
+    std::vector<SeamSpec> seams;
     const bool bodice = opts_.type != GarmentType::skirt, skirt = opts_.type != GarmentType::bodice;
-    if (bodice) bodice_specs(specs);
-    if (skirt) skirt_specs(specs);
+    std::optional<Princess> princess;
+    if (bodice) {
+      const LeftCurves c = left_curves();
+      princess = princess_columns(c);
+      bodice_specs(c, *princess, specs, seams);
+    }
+    // A dress's skirt is sewn to the bodice panels: its waist in the same parts.
+    if (skirt) skirt_specs(opts_.type == GarmentType::dress ? &*princess : nullptr, specs, seams);
     for (const PieceSpec& spec : specs) g.pieces.push_back(build_piece(spec));
-    // Seams.
     auto seam = [&](const std::string& pa, const std::string& sa, const std::string& pb,
                     const std::string& sb) {
       g.seams.push_back({pa, sa, pb, sb, seg_len(g, pa, sa), seg_len(g, pb, sb)});
     };
-    if (bodice) {
-      for (const char* side : {"left", "right"}) {
-        const std::string s = side;
-        seam("bodice_front", "side_" + s, "bodice_back", "side_" + s);
-        seam("yoke_front", "shoulder_front_" + s, "shoulder_" + s, "shoulder_front_" + s);
-        if (opts_.centre_back_seam) {
-          seam("yoke_back_" + s, "shoulder_back_" + s, "shoulder_" + s, "shoulder_back_" + s);
-          seam("bodice_back", "yoke_" + s, "yoke_back_" + s, "yoke");
-        } else {
-          seam("yoke_back", "shoulder_back_" + s, "shoulder_" + s, "shoulder_back_" + s);
-        }
-      }
-      seam("bodice_front", "yoke", "yoke_front", "yoke");
-      if (opts_.centre_back_seam)
-        seam("yoke_back_left", "centre_back", "yoke_back_right", "centre_back");
-      else
-        seam("bodice_back", "yoke", "yoke_back", "yoke");
-    }
-    if (skirt)
-      for (const char* side : {"left", "right"})
-        seam("skirt_front", std::string("side_") + side, "skirt_back", std::string("side_") + side);
-    if (opts_.type == GarmentType::dress) {
-      seam("bodice_front", "hem", "skirt_front", "waist");
-      seam("bodice_back", "hem", "skirt_back", "waist");
-    }
+    for (const SeamSpec& s : seams) seam(s.piece_a, s.segment_a, s.piece_b, s.segment_b);
     for (const auto& p : g.pieces)
       for (const auto& d : p.darts) seam(p.name, d.name + "_a", p.name, d.name + "_b");
     stitch(g);
@@ -749,35 +737,104 @@ class GarmentBuilder {
     return std::clamp(j, 3, S_.Q - 5) * S_.cs;
   }
 
-  void bodice_specs(std::vector<PieceSpec>& specs) const {
-    const LeftCurves c = left_curves();
+  // A row of the cloth (a polyline through grid columns) cut at the columns
+  // `us`, in the row's order; each cut point ends one part and starts the next.
+  std::vector<Points2> split_row(const Points2& p, const std::vector<double>& us,
+                                 const std::string& what) const {
+    std::vector<Points2> parts;
+    int start = 0;
+    std::size_t next = 0;
+    for (int i = 1; i + 1 < p.rows() && next < us.size(); ++i)
+      if (std::abs(p(i, 0) - us[next]) < 1e-6 * S_.cs) {
+        parts.push_back(p.middleRows(start, i - start + 1));
+        start = i, ++next;
+      }
+    SARTOR_ASSERT(next == us.size(), what + ": a seam does not meet the row on a column");
+    parts.push_back(p.bottomRows(p.rows() - start));
+    return parts;
+  }
+
+  // Princess lines: the columns where the front and the back are split into a
+  // centre and two side panels, from the waist up to the yoke seam. A pattern
+  // maker runs the front seam through the bust point and the back one over the
+  // shoulder blade: the cloth's double curvature there (the cone round the
+  // bust, the blade's bulge) is what no single flat piece can follow, and a
+  // seam through it lets each panel's edge take its own curve (Dong & Yuan's
+  // pieces bounded by feature curves). Each side panel keeps at least
+  // kMinPanelColumns columns at its narrowest, under the armhole.
+  struct Princess {
+    double front = 0;      // U of the left front line (the right one at -front)
+    double back_left = 0;  // U of the back lines, either side of the centre back
+    double back_right = 0;
+  };
+  static constexpr long kMinPanelColumns = 3;
+  Princess princess_columns(const LeftCurves& c) const {
+    const double cs = S_.cs;
+    const long Q = S_.Q;
+    // Front: the bust point's column, but a side panel at least 3 columns wide
+    // at the yoke seam.
+    const long yf = long(std::floor(c.yoke_front(0, 0) / cs + 1e-9));  // last column inside
+    const long jf = std::min(std::lround(bust_column() / cs), yf - kMinPanelColumns);
+    // Back: half way from the centre back to the side (over the shoulder blade),
+    // with the same room under the back armhole.
+    const long yb = long(std::ceil(c.yoke_back(0, 0) / cs - 1e-9));
+    const long jb = std::min(std::lround(0.5 * double(Q)), 2 * Q - yb - kMinPanelColumns);
+    if (jf < 2 || jb < 2)
+      throw SolverError(fmt::format(
+          "garment: no room for the princess lines ({} front, {} back columns from the centre)", jf,
+          jb));
+    return {double(jf) * cs, double(2 * Q - jb) * cs, double(2 * Q + jb) * cs};
+  }
+
+  void bodice_specs(const LeftCurves& c, const Princess& pl, std::vector<PieceSpec>& specs,
+                    std::vector<SeamSpec>& seams) const {
     const double Qc = S_.Q * S_.cs, Vw = V_of_t(L_.t_waist), Vb = V_of_t(L_.t_bust),
-                 Vtop = S_.V.back();
+                 Vtop = S_.V.back(), h = opts_.grid_spacing_mm;
     const double P = 4 * Qc;  // period of U
     const Points2 side_left = column_points(Qc, Vw, c.v_armpit);
     const Points2 side_right = column_points(-Qc, c.v_armpit, Vw);
-    // Front, from the waist to the front yoke seam.
-    PieceSpec f{"bodice_front", {}, 0, -Qc, Qc, Vw, c.v_yoke_front, {}};
-    f.loop = {{"hem", row_points(Vw, -Qc, Qc)},
-              {"side_left", side_left},
-              {"armhole_front_left", c.armhole_front},
-              {"yoke", c.yoke_front},
-              {"armhole_front_right", reversed(mirrored(c.armhole_front))},
-              {"side_right", side_right}};
-    // Darts end close to the bust point, where the cloth's cone has its apex.
-    const double ub = bust_column(), apex = std::max(Vb - 10, Vw + 3 * opts_.grid_spacing_mm);
-    const double ub2 = std::round(0.5 * ub / S_.cs) * S_.cs;
-    const double side_apex = ub + 1.5 * S_.cs;
-    f.darts = {{{{"dart_left", ub, Vw, apex}, {"dart_right", -ub, Vw, apex}}},
-               {{{"dart_side_left", Vb, Qc, side_apex, true},
-                 {"dart_side_right", Vb, -Qc, -side_apex, true}}},
-               {{{"dart_left_2", ub2, Vw, apex - 15}, {"dart_right_2", -ub2, Vw, apex - 15}}}};
-    f.mirrored = true;
-    specs.push_back(f);
+
+    // Front, from the waist to the front yoke seam, in three panels.
+    const double uf = pl.front, vyf = c.v_yoke_front;
+    const std::vector<Points2> yf = split_row(c.yoke_front, {uf, -uf}, "front yoke");
+    const Points2 princess_front_left = column_points(uf, Vw, vyf);    // up
+    const Points2 princess_front_right = column_points(-uf, vyf, Vw);  // down
+    PieceSpec fc{"front_centre", {}, 0, -uf, uf, Vw, vyf, {}};
+    fc.loop = {{"hem", row_points(Vw, -uf, uf)},
+               {"princess_left", princess_front_left},
+               {"yoke", yf[1]},
+               {"princess_right", princess_front_right}};
+    // Waist darts half way to the princess lines, below the bust.
+    const double apex = std::max(Vb - 25, Vw + 3 * h);
+    const double ud = std::round(0.5 * uf / S_.cs) * S_.cs;
+    fc.darts = {{{"dart_left", ud, Vw, apex}, {"dart_right", -ud, Vw, apex}}};
+    fc.mirrored = true;
+    specs.push_back(fc);
+    // Side fronts: under the armhole to the princess line; a bust dart along the
+    // bust row from the side seam towards the bust point (a side bust dart).
+    const double side_apex = uf + 1.5 * S_.cs;
+    PieceSpec fl{"front_side_left", {}, 0.5 * (uf + Qc), uf, Qc, Vw, vyf, {}};
+    fl.loop = {{"hem", row_points(Vw, uf, Qc)},
+               {"side_left", side_left},
+               {"armhole_front_left", c.armhole_front},
+               {"yoke", yf[0]},
+               {"princess", reversed(princess_front_left)}};
+    fl.darts = {{{"dart_side", Vb, Qc, side_apex, true}}};
+    specs.push_back(fl);
+    PieceSpec fr{"front_side_right", {}, -0.5 * (uf + Qc), -Qc, -uf, Vw, vyf, {}};
+    fr.loop = {{"hem", row_points(Vw, -Qc, -uf)},
+               {"princess", reversed(princess_front_right)},
+               {"yoke", yf[2]},
+               {"armhole_front_right", reversed(mirrored(c.armhole_front))},
+               {"side_right", side_right}};
+    fr.darts = {{{"dart_side", Vb, -Qc, -side_apex, true}}};
+    specs.push_back(fr);
     // Front yoke: from the yoke seam over the upper chest to the neckline,
-    // between the shoulder pieces.
-    PieceSpec fy{"yoke_front", {}, 0, -Qc, Qc, c.v_yoke_front, Vtop, {}};
-    fy.loop = {{"yoke", reversed(c.yoke_front)},
+    // between the shoulder pieces; its lower edge sewn to the three panels.
+    PieceSpec fy{"yoke_front", {}, 0, -Qc, Qc, vyf, Vtop, {}};
+    fy.loop = {{"yoke_right", reversed(yf[2])},
+               {"yoke_centre", reversed(yf[1])},
+               {"yoke_left", reversed(yf[0])},
                {"armhole_front_left", c.armhole_front_yoke},
                {"shoulder_front_left", c.shoulder_front},
                {"neckline_front", c.neck_front},
@@ -785,66 +842,92 @@ class GarmentBuilder {
                {"armhole_front_right", reversed(mirrored(c.armhole_front_yoke))}};
     fy.mirrored = true;
     specs.push_back(fy);
+    seams.push_back({"front_centre", "princess_left", "front_side_left", "princess"});
+    seams.push_back({"front_centre", "princess_right", "front_side_right", "princess"});
+    seams.push_back({"front_centre", "yoke", "yoke_front", "yoke_centre"});
+    seams.push_back({"front_side_left", "yoke", "yoke_front", "yoke_left"});
+    seams.push_back({"front_side_right", "yoke", "yoke_front", "yoke_right"});
+
     // Back: U from the left side (Q) over the centre back (2Q) to the right side
-    // (3Q), from the waist to the back yoke seam.
-    PieceSpec b{"bodice_back", {}, 2 * Qc, Qc, 3 * Qc, Vw, c.v_yoke_back, {}};
-    b.loop = {{"hem", row_points(Vw, Qc, 3 * Qc)},
-              {"side_right", shifted(reversed(side_right), P)},
-              {"armhole_back_right", shifted(reversed(mirrored(c.armhole_back)), P)},
-              {"yoke", reversed(c.yoke_back)},
-              {"armhole_back_left", c.armhole_back},
-              {"side_left", reversed(side_left)}};
-    const double back_apex =
-        std::min(Vw + 0.6 * (c.v_armpit - Vw), c.v_yoke_back - 2 * opts_.grid_spacing_mm);
-    const double d1 = std::round(0.5 * S_.Q) * S_.cs, d2 = std::round(0.25 * S_.Q) * S_.cs;
-    b.darts = {
-        {{{"dart_left", 2 * Qc - d1, Vw, back_apex}, {"dart_right", 2 * Qc + d1, Vw, back_apex}}},
-        {{{"dart_left_2", 2 * Qc - d2, Vw, back_apex - 20},
-          {"dart_right_2", 2 * Qc + d2, Vw, back_apex - 20}}}};
-    b.mirrored = true;
-    specs.push_back(b);
-    const std::size_t back = specs.size() - 1;
+    // (3Q), from the waist to the back yoke seam, in three panels. The yoke row
+    // is cut at the princess lines, and at the centre back for a halved yoke.
+    const bool cb_seam = opts_.centre_back_seam;
+    const double ubl = pl.back_left, ubr = pl.back_right, vyb = c.v_yoke_back;
+    const std::vector<Points2> yb = split_row(
+        c.yoke_back, cb_seam ? std::vector{ubl, 2 * Qc, ubr} : std::vector{ubl, ubr}, "back yoke");
+    const Points2 princess_back_left = column_points(ubl, Vw, vyb);   // up
+    const Points2 princess_back_right = column_points(ubr, Vw, vyb);  // up
+    PieceSpec bc{"back_centre", {}, 2 * Qc, ubl, ubr, Vw, vyb, {}};
+    bc.loop = {{"hem", row_points(Vw, ubl, ubr)}, {"princess_right", princess_back_right}};
+    if (cb_seam)
+      bc.loop.insert(bc.loop.end(),
+                     {{"yoke_right", reversed(yb[2])}, {"yoke_left", reversed(yb[1])}});
+    else
+      bc.loop.push_back({"yoke", reversed(yb[1])});
+    bc.loop.push_back({"princess_left", reversed(princess_back_left)});
+    const double back_apex = std::min(Vw + 0.6 * (c.v_armpit - Vw), vyb - 2 * h);
+    const double d2 = std::round(0.5 * (2 * Qc - ubl) / S_.cs) * S_.cs;
+    bc.darts = {{{"dart_left", 2 * Qc - d2, Vw, back_apex - 20},
+                 {"dart_right", 2 * Qc + d2, Vw, back_apex - 20}}};
+    bc.mirrored = true;
+    specs.push_back(bc);
+    PieceSpec bl{"back_side_left", {}, 0.5 * (Qc + ubl), Qc, ubl, Vw, vyb, {}};
+    bl.loop = {{"hem", row_points(Vw, Qc, ubl)},
+               {"princess", princess_back_left},
+               {"yoke", reversed(yb[0])},
+               {"armhole_back_left", c.armhole_back},
+               {"side_left", reversed(side_left)}};
+    specs.push_back(bl);
+    PieceSpec br{"back_side_right", {}, 0.5 * (ubr + 3 * Qc), ubr, 3 * Qc, Vw, vyb, {}};
+    br.loop = {{"hem", row_points(Vw, ubr, 3 * Qc)},
+               {"side_right", shifted(reversed(side_right), P)},
+               {"armhole_back_right", shifted(reversed(mirrored(c.armhole_back)), P)},
+               {"yoke", reversed(yb.back())},
+               {"princess", reversed(princess_back_right)}};
+    specs.push_back(br);
+    for (const char* side : {"left", "right"}) {
+      const std::string s = side;
+      seams.push_back({"front_side_" + s, "side_" + s, "back_side_" + s, "side_" + s});
+      seams.push_back({"back_centre", "princess_" + s, "back_side_" + s, "princess"});
+    }
+
     // Back yoke: from the back yoke seam over the top of the shoulder blades to
     // the back neckline; with a centre back seam, in two halves.
-    if (opts_.centre_back_seam) {
-      // The yoke row and the back neckline both pass through the centre back
-      // column exactly.
-      auto split_at_cb = [&](const Points2& p) {
-        for (int i = 1; i + 1 < p.rows(); ++i)
-          if (std::abs(p(i, 0) - 2 * Qc) < 1e-6 * S_.cs)
-            return std::make_pair(Points2(p.topRows(i + 1)), Points2(p.bottomRows(p.rows() - i)));
-        SARTOR_ASSERT(false, "back yoke: no point on the centre back");
-        return std::make_pair(p, p);
-      };
-      const auto [row_left, row_right] = split_at_cb(c.yoke_back);     // Yb->CB, CB->Yb(right)
-      const auto [neck_right, neck_left] = split_at_cb(c.neck_back);  // Nb(right)->CB, CB->Nb
-      const Points2 cb = column_points(2 * Qc, c.v_yoke_back, neck_left(0, 1));
-      PieceSpec yl{"yoke_back_left", {}, 1.5 * Qc, Qc, 2 * Qc, c.v_yoke_back, Vtop, {}};
-      yl.loop = {{"yoke", row_left},
+    if (cb_seam) {
+      // The back neckline passes through the centre back column exactly.
+      const std::vector<Points2> neck = split_row(c.neck_back, {2 * Qc}, "back neckline");
+      const Points2& neck_right = neck[0];  // Nb(right) -> CB
+      const Points2& neck_left = neck[1];   // CB -> Nb(left)
+      const Points2 cb = column_points(2 * Qc, vyb, neck_left(0, 1));
+      PieceSpec yl{"yoke_back_left", {}, 1.5 * Qc, Qc, 2 * Qc, vyb, Vtop, {}};
+      yl.loop = {{"yoke_side", yb[0]},
+                 {"yoke_centre", yb[1]},
                  {"centre_back", cb},
                  {"neckline_back", neck_left},
                  {"shoulder_back_left", reversed(c.shoulder_back)},
                  {"armhole_back_left", c.armhole_back_yoke}};
       specs.push_back(yl);
-      PieceSpec yr{"yoke_back_right", {}, 2.5 * Qc, 2 * Qc, 3 * Qc, c.v_yoke_back, Vtop, {}};
-      yr.loop = {{"yoke", row_right},
+      PieceSpec yr{"yoke_back_right", {}, 2.5 * Qc, 2 * Qc, 3 * Qc, vyb, Vtop, {}};
+      yr.loop = {{"yoke_centre", yb[2]},
+                 {"yoke_side", yb[3]},
                  {"armhole_back_right", shifted(reversed(mirrored(c.armhole_back_yoke)), P)},
                  {"shoulder_back_right", shifted(mirrored(c.shoulder_back), P)},
                  {"neckline_back", neck_right},
                  {"centre_back", reversed(cb)}};
       specs.push_back(yr);
-      // The back's yoke seam in two, one for each half.
-      for (auto& curve : specs[back].loop)
-        if (curve.name == "yoke") curve = {"yoke_right", reversed(row_right)};
-      auto& loop = specs[back].loop;
-      for (std::size_t i = 0; i < loop.size(); ++i)
-        if (loop[i].name == "yoke_right") {
-          loop.insert(loop.begin() + long(i) + 1, Curve{"yoke_left", reversed(row_left)});
-          break;
-        }
+      for (const char* side : {"left", "right"}) {
+        const std::string s = side;
+        seams.push_back({"back_side_" + s, "yoke", "yoke_back_" + s, "yoke_side"});
+        seams.push_back({"back_centre", "yoke_" + s, "yoke_back_" + s, "yoke_centre"});
+        seams.push_back(
+            {"yoke_back_" + s, "shoulder_back_" + s, "shoulder_" + s, "shoulder_back_" + s});
+      }
+      seams.push_back({"yoke_back_left", "centre_back", "yoke_back_right", "centre_back"});
     } else {
-      PieceSpec by{"yoke_back", {}, 2 * Qc, Qc, 3 * Qc, c.v_yoke_back, Vtop, {}};
-      by.loop = {{"yoke", c.yoke_back},
+      PieceSpec by{"yoke_back", {}, 2 * Qc, Qc, 3 * Qc, vyb, Vtop, {}};
+      by.loop = {{"yoke_side_left", yb[0]},
+                 {"yoke_centre", yb[1]},
+                 {"yoke_side_right", yb[2]},
                  {"armhole_back_right", shifted(reversed(mirrored(c.armhole_back_yoke)), P)},
                  {"shoulder_back_right", shifted(mirrored(c.shoulder_back), P)},
                  {"neckline_back", c.neck_back},
@@ -858,14 +941,20 @@ class GarmentBuilder {
         return -1.0;
       };
       const double dn = std::round(0.55 * (S_.Q - (w_ / S_.cs))) * S_.cs;
-      const double neck_apex = std::max(Vtop - 0.45 * (Vtop - V_of_t(L_.t_across)),
-                                        c.v_yoke_back + 1.5 * opts_.grid_spacing_mm);
-      if (neck_apex < Vtop - 2 * opts_.grid_spacing_mm)
-        by.darts = {{{{"dart_neck_left", 2 * Qc - dn, neck_v(2 * Qc - dn), neck_apex},
-                      {"dart_neck_right", 2 * Qc + dn, neck_v(2 * Qc + dn), neck_apex}}}};
+      const double neck_apex = std::max(Vtop - 0.45 * (Vtop - V_of_t(L_.t_across)), vyb + 1.5 * h);
+      if (neck_apex < Vtop - 2 * h)
+        by.darts = {{{"dart_neck_left", 2 * Qc - dn, neck_v(2 * Qc - dn), neck_apex},
+                     {"dart_neck_right", 2 * Qc + dn, neck_v(2 * Qc + dn), neck_apex}}};
       by.mirrored = true;
       specs.push_back(by);
+      for (const char* side : {"left", "right"}) {
+        const std::string s = side;
+        seams.push_back({"back_side_" + s, "yoke", "yoke_back", "yoke_side_" + s});
+        seams.push_back({"yoke_back", "shoulder_back_" + s, "shoulder_" + s, "shoulder_back_" + s});
+      }
+      seams.push_back({"back_centre", "yoke", "yoke_back", "yoke_centre"});
     }
+
     // Shoulder pieces between the shoulder seams, over the shoulder line.
     PieceSpec sl{"shoulder_left", {}, Qc, 0, 2 * Qc, V_of_t(L_.t_across) - 10, Vtop, {}};
     sl.loop = {{"armhole_top_left", c.armhole_top},
@@ -879,9 +968,17 @@ class GarmentBuilder {
                {"neckline_shoulder_right", reversed(mirrored(c.neck_shoulder))},
                {"shoulder_back_right", reversed(mirrored(c.shoulder_back))}};
     specs.push_back(sr);
+    for (const char* side : {"left", "right"}) {
+      const std::string s = side;
+      seams.push_back(
+          {"yoke_front", "shoulder_front_" + s, "shoulder_" + s, "shoulder_front_" + s});
+    }
   }
 
-  void skirt_specs(std::vector<PieceSpec>& specs) const {
+  // The skirt; for a dress (`princess` given) its waist in the parts the bodice
+  // panels are sewn to.
+  void skirt_specs(const Princess* princess, std::vector<PieceSpec>& specs,
+                   std::vector<SeamSpec>& seams) const {
     const double Qc = S_.Q * S_.cs, Vw = V_of_t(L_.t_waist), Vh = V_of_t(L_.t_hip),
                  Vhem = S_.V.front();
     const double P = 4 * Qc;
@@ -891,28 +988,52 @@ class GarmentBuilder {
     const double apex = Vw - depth;
     auto col = [&](double f) { return std::round(f * S_.Q) * S_.cs; };
     PieceSpec f{"skirt_front", {}, 0, -Qc, Qc, Vhem, Vw, {}};
-    f.loop = {{"hem", row_points(Vhem, -Qc, Qc)},
-              {"side_left", side_left},
-              {"waist", row_points(Vw, Qc, -Qc)},
-              {"side_right", side_right}};
-    f.darts = {{{{"dart_left", col(0.5), Vw, apex}, {"dart_right", -col(0.5), Vw, apex}}},
-               {{{"dart_left_2", col(0.78), Vw, Vw - 0.75 * depth},
-                 {"dart_right_2", -col(0.78), Vw, Vw - 0.75 * depth}}}};
+    f.loop = {{"hem", row_points(Vhem, -Qc, Qc)}, {"side_left", side_left}};
+    if (princess) {
+      const double uf = princess->front;
+      f.loop.insert(f.loop.end(), {{"waist_left", row_points(Vw, Qc, uf)},
+                                   {"waist_centre", row_points(Vw, uf, -uf)},
+                                   {"waist_right", row_points(Vw, -uf, -Qc)}});
+    } else {
+      f.loop.push_back({"waist", row_points(Vw, Qc, -Qc)});
+    }
+    f.loop.push_back({"side_right", side_right});
+    f.darts = {{{"dart_left", col(0.5), Vw, apex}, {"dart_right", -col(0.5), Vw, apex}},
+               {{"dart_left_2", col(0.78), Vw, Vw - 0.75 * depth},
+                {"dart_right_2", -col(0.78), Vw, Vw - 0.75 * depth}}};
     f.mirrored = true;
     specs.push_back(f);
     PieceSpec b{"skirt_back", {}, 2 * Qc, Qc, 3 * Qc, Vhem, Vw, {}};
     b.loop = {{"hem", row_points(Vhem, Qc, 3 * Qc)},
-              {"side_right", shifted(reversed(side_right), P)},
-              {"waist", row_points(Vw, 3 * Qc, Qc)},
-              {"side_left", reversed(side_left)}};
+              {"side_right", shifted(reversed(side_right), P)}};
+    if (princess) {
+      const double ubl = princess->back_left, ubr = princess->back_right;
+      b.loop.insert(b.loop.end(), {{"waist_right", row_points(Vw, 3 * Qc, ubr)},
+                                   {"waist_centre", row_points(Vw, ubr, ubl)},
+                                   {"waist_left", row_points(Vw, ubl, Qc)}});
+    } else {
+      b.loop.push_back({"waist", row_points(Vw, 3 * Qc, Qc)});
+    }
+    b.loop.push_back({"side_left", reversed(side_left)});
     // The back's darts reach further down, towards the buttocks' fullness.
     const double back_apex = Vw - std::max(0.85 * (Vw - Vh), 3 * opts_.grid_spacing_mm);
-    b.darts = {{{{"dart_left", 2 * Qc - col(0.4), Vw, back_apex},
-                 {"dart_right", 2 * Qc + col(0.4), Vw, back_apex}}},
-               {{{"dart_left_2", 2 * Qc - col(0.72), Vw, Vw - 0.8 * depth},
-                 {"dart_right_2", 2 * Qc + col(0.72), Vw, Vw - 0.8 * depth}}}};
+    b.darts = {{{"dart_left", 2 * Qc - col(0.4), Vw, back_apex},
+                {"dart_right", 2 * Qc + col(0.4), Vw, back_apex}},
+               {{"dart_left_2", 2 * Qc - col(0.72), Vw, Vw - 0.8 * depth},
+                {"dart_right_2", 2 * Qc + col(0.72), Vw, Vw - 0.8 * depth}}};
     b.mirrored = true;
     specs.push_back(b);
+    for (const char* side : {"left", "right"}) {
+      const std::string s = side;
+      seams.push_back({"skirt_front", "side_" + s, "skirt_back", "side_" + s});
+    }
+    if (princess)
+      for (const char* part : {"centre", "side_left", "side_right"}) {
+        const std::string p = part;
+        const std::string waist = p == "centre" ? "waist_centre" : "waist_" + p.substr(5);
+        seams.push_back({"front_" + p, "hem", "skirt_front", waist});
+        seams.push_back({"back_" + p, "hem", "skirt_back", waist});
+      }
   }
 
   GarmentPiece build_piece(const PieceSpec& spec) {
@@ -1017,7 +1138,9 @@ class GarmentBuilder {
       if (P.strain.max <= opts_.strain_limit && P.strain.rms <= opts_.strain_rms_limit &&
           P.strain.area_change <= opts_.area_change_limit)
         break;
-      if (dart_line(P, pair[0]).empty() || dart_line(P, pair[1]).empty()) continue;
+      if (std::any_of(pair.begin(), pair.end(),
+                      [&](const PieceSpec::DartSpec& d) { return dart_line(P, d).empty(); }))
+        continue;
       for (const auto& d : pair) cut_dart(bp, d, names);
       flatten_now();
     }

@@ -71,7 +71,7 @@ struct Dart {
 
 /// A named stretch of a piece's boundary: vertex indices in boundary order.
 struct BoundarySegment {
-  std::string name;           ///< "hem", "side_left", "armhole_front_left", "dart_1_a", ...
+  std::string name;           ///< "hem", "side_left", "princess", "yoke_centre", "dart_side_a", ...
   std::vector<int> vertices;  ///< indices into the piece's vertices, in loop order
   double length_3d = 0;       ///< mm
   double length_2d = 0;       ///< mm, on the pattern
@@ -79,7 +79,7 @@ struct BoundarySegment {
 
 /// One pattern piece.
 struct GarmentPiece {
-  std::string name;  ///< "bodice_front", "yoke_front", "yoke_back_left", "shoulder_left", ...
+  std::string name;  ///< "front_centre", "front_side_left", "yoke_front", "yoke_back_left", ...
   TriMesh mesh;      ///< #V by 3 on the garment surface (mm), #F by 3
   Points2 param;     ///< #V by 2 parameter-plane coordinates (mm)
   Points2 flat;      ///< #V by 2 the pattern (mm), grain along +y

@@ -88,10 +88,10 @@ TEST(WriteGarment, writes_every_file_and_the_meshes_read_back) {
   EXPECT_EQ(obj.faces.rows(), bodice().stitched.faces.rows());
   const TriMesh glb = read_mesh(dir / "garment.glb");
   EXPECT_EQ(glb.faces.rows(), bodice().stitched.faces.rows());
-  const std::string svg = test::slurp(dir / "bodice_front.svg");
+  const std::string svg = test::slurp(dir / "front_centre.svg");
   EXPECT_NE(svg.find("mm\" height="), std::string::npos);
   for (const char* cls :
-       {"class=\"cut\"", "class=\"sew\"", "class=\"grain\"", "class=\"notch\"", ">bodice_front<"})
+       {"class=\"cut\"", "class=\"sew\"", "class=\"grain\"", "class=\"notch\"", ">front_centre<"})
     EXPECT_NE(svg.find(cls), std::string::npos) << cls;
   const auto summary = nlohmann::json::parse(test::slurp(dir / "garment.json"));
   EXPECT_EQ(summary["pieces"].size(), bodice().pieces.size());
