@@ -1148,25 +1148,36 @@ class GarmentBuilder {
     // planned darts are not enough, a slit runs from the boundary along mesh
     // edges to the most strained vertex (and its mirror image on a symmetric
     // piece), and the piece is flattened again.
-    // A cut that does not lower what is over the limit by 5% is undone, and no
-    // more are tried.
+    // A cut is kept when it lowers the piece's excess over the limits (summed
+    // over the three figures) by 5%; one that does not is undone, and the next
+    // most strained region (away from the apexes tried) is tried instead, up to
+    // kAutoDartTries times, so one slit that opens the wrong way (raising the
+    // largest strain while lowering the RMS) neither stays nor ends the search.
+    std::vector<Vec3> tried;  // apexes whose slits did not help, on the surface
     for (int k = 0; k < opts_.max_auto_darts; ++k) {
-      const bool rms_over = P.strain.rms > opts_.strain_rms_limit,
-                 max_over = P.strain.max > opts_.strain_limit,
-                 area_over = P.strain.area_change > opts_.area_change_limit;
-      if (!rms_over && !max_over && !area_over) break;
-      const BuiltPiece before = bp;
-      const std::vector<std::string> names_before = names;
-      if (!auto_dart(bp, spec, names)) break;
-      flatten_now();
-      const bool better =
-          (rms_over && P.strain.rms < 0.95 * before.piece.strain.rms) ||
-          (max_over && P.strain.max < 0.95 * before.piece.strain.max) ||
-          (area_over && P.strain.area_change < 0.95 * before.piece.strain.area_change);
-      if (!better) {
-        bp = before, names = names_before;
-        break;
+      const double excess_before = limit_excess(P.strain);
+      if (excess_before <= 0) break;
+      bool kept = false;
+      for (int attempt = 0; attempt < kAutoDartTries + kNearDartTries && !kept; ++attempt) {
+        const BuiltPiece before = bp;
+        const std::vector<std::string> names_before = names;
+        Vec3 apex_at;
+        // Deep apexes first; then, where the strain sits close to the edge (under
+        // the armhole), shorter darts.
+        const bool deep = attempt < kAutoDartTries;
+        if (!auto_dart(bp, spec, names, tried, deep ? 2.5 : 1.5, apex_at)) {
+          if (!deep) break;
+          attempt = kAutoDartTries - 1;  // no deep apex left: on to the shorter darts
+          continue;
+        }
+        flatten_now();
+        kept = limit_excess(P.strain) < 0.95 * excess_before;
+        if (!kept) {
+          bp = before, names = names_before;
+          tried.push_back(apex_at);
+        }
       }
+      if (!kept) break;
     }
     P.boundary = boundary_loop(P.mesh.faces, int(P.param.rows()), 0);
     SARTOR_ASSERT(!P.boundary.empty(), spec.name + ": no boundary loop");
@@ -1314,8 +1325,22 @@ class GarmentBuilder {
     return sum;
   }
 
-  // One automatic dart (two on a symmetric piece); false when none fits.
-  bool auto_dart(BuiltPiece& bp, const PieceSpec& spec, std::vector<std::string>& names) {
+  static constexpr int kAutoDartTries = 5;  // regions tried for one automatic dart
+  static constexpr int kNearDartTries = 3;  // then regions nearer the edge (shorter darts)
+
+  // How far a pattern is over the limits: the sum of each figure's excess over
+  // its limit, relative to the limit (0 when all three are met).
+  double limit_excess(const FlattenStrain& s) const {
+    return std::max(0.0, s.rms / opts_.strain_rms_limit - 1) +
+           std::max(0.0, s.max / opts_.strain_limit - 1) +
+           std::max(0.0, s.area_change / opts_.area_change_limit - 1);
+  }
+
+  // One automatic dart (two on a symmetric piece) towards the most strained
+  // vertex at least two grid spacings away from every apex in `tried`; false
+  // when none fits. `apex_at` is where its (first) apex lies on the surface.
+  bool auto_dart(BuiltPiece& bp, const PieceSpec& spec, std::vector<std::string>& names,
+                 const std::vector<Vec3>& tried, double depth_spacings, Vec3& apex_at) {
     GarmentPiece& P = bp.piece;
     const int nv = int(P.mesh.vertices.rows());
     std::vector<char> on_boundary(nv, 0);  // ends of open edges (darts cut so far included)
@@ -1363,11 +1388,18 @@ class GarmentBuilder {
         }
       }
     }
-    const double min_depth = 2.5 * opts_.grid_spacing_mm;  // a dart at least this long
+    const double min_depth = depth_spacings * opts_.grid_spacing_mm;  // a dart at least this long
     int apex = -1;
+    const double away = 2 * opts_.grid_spacing_mm;
+    auto untried = [&](int v) {
+      for (const Vec3& t : tried)
+        if ((P.mesh.vertices.row(v).transpose() - t).norm() < away) return false;
+      return true;
+    };
     for (int v = 0; v < nv; ++v)
-      if (depth[v] >= min_depth && (apex < 0 || score[v] > score[apex])) apex = v;
+      if (depth[v] >= min_depth && (apex < 0 || score[v] > score[apex]) && untried(v)) apex = v;
     if (apex < 0) return false;
+    apex_at = P.mesh.vertices.row(apex).transpose();
     std::vector<int> apexes{apex};
     if (spec.mirrored) {
       const Vec2 m(2 * spec.centre_u - P.param(apex, 0), P.param(apex, 1));
