@@ -48,6 +48,18 @@ constexpr int kArmRoundIterations = 4;
 // shallower shoulder rings let the arms cut into them; about a seventh of bodies need
 // more than 1.8 (the acromion ring, tilted through the neck base, takes it fully).
 constexpr double kMinTrunkDepth = 0.8, kMaxTrunkDepth = 2.4;
+// How much shorter than its first guess the upper arm segment may become (arms
+// moved out up to 60 mm, see kArmRounds).
+constexpr double kMaxUpperArmShortening = 0.3;
+
+// Weight of a torso section's front share (af / (af + ab)) in its fit. A girth
+// beyond what the breadth and depth give is reached more cheaply by splitting the
+// depth unevenly (a half-superellipse's perimeter grows faster than its depth), so
+// a weak share let chest rings slide back and the rings above and below slide
+// forward: a zigzag profile whose vertical trunk tape was up to 70 mm too long.
+// At this weight the split stays within a few mm of the share and the girth is
+// met with breadth and exponent instead.
+constexpr double kShareWeight = 2.0;
 
 // A smooth bump on a section's radius profile: r *= 1 + amp exp(-(d / width)^2),
 // d the angular distance to `at`.
@@ -131,7 +143,7 @@ struct SectionCost {
     residual[0] = plan->w_breadth * (st.breadth - plan->breadth);
     residual[1] = st.depth - plan->eff_depth();
     residual[2] = 4.0 * (st.girth - plan->girth);
-    residual[3] = 0.1 * (x[0] - plan->front_share * (x[0] + x[1]));
+    residual[3] = kShareWeight * (x[0] - plan->front_share * (x[0] + x[1]));
     residual[4] = 5.0 * x[4];  // prefer Catmull-Rom; loosen only when a girth needs it
     for (int i = 0; i < 5; ++i)
       if (!std::isfinite(residual[i])) return false;
@@ -834,6 +846,9 @@ SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& op
     if (c.target == "crotch_length")
       c.lo = q.crotch_pinch_min - kMaxCleft, c.hi = 2.0 * q.lobe_x + kMaxCrotchFront + 40;
     if (c.target == "vertical_trunk_girth") c.lo = kMinTrunkDepth, c.hi = kMaxTrunkDepth;
+    // Shoulder joints moved out to clear a broad chest lengthen the measured path
+    // from the acromion over the deltoid; the arm's own segment shortens to match.
+    if (c.target == "upper_arm_length") c.lo = (1 - kMaxUpperArmShortening) * x0;
   }
 
   double last_pen = 1e18;
