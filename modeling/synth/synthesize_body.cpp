@@ -48,6 +48,12 @@ constexpr int kArmRoundIterations = 4;
 // shallower shoulder rings let the arms cut into them; about a seventh of bodies need
 // more than 1.8 (the acromion ring, tilted through the neck base, takes it fully).
 constexpr double kMinTrunkDepth = 0.8, kMaxTrunkDepth = 2.4;
+// Below the depth floor, down to kMinTrunkLever, the same lever rounds the
+// shoulders (see shoulder_forward): the tape's pin on the trapezius is the top of
+// the torso's slice half-way along the shoulder, on the back of the tilted
+// acromion and shoulder-slope rings, and this lowers it.
+constexpr double kAcromionFrontShare = 0.45, kShoulderSlopeFrontShare = 0.42;
+constexpr double kShoulderForward = 0.5, kMinTrunkLever = 0.3;
 // How much shorter than its first guess the upper arm segment may become (arms
 // moved out up to 60 mm, see kArmRounds).
 constexpr double kMaxUpperArmShortening = 0.3;
@@ -389,8 +395,8 @@ Plan initial_plan(const Person& p, const SynthesisOptions& opts) {
         {{140, 0.04, 20}, {-140, 0.04, 20}, {35, f ? 0.04 : 0.02, 18}, {-35, f ? 0.04 : 0.02, 18}});
   const double biac = g("biacromialbreadth", 0.225);
   torso(q.across, 0.5 * (biac + bustB) * 0.97, bustD * 0.82, 0, 0.48, {{140, 0.03, 25}, {-140, 0.03, 25}});
-  torso(q.acro, biac, bustD * 0.55, 0, 0.45, {});
-  torso(q.shoulder, 0.5 * biac + 0.5 * g("neckcircumferencebase", 0.23) / kPi * 1.05, bustD * 0.45, 0, 0.42, {});
+  torso(q.acro, biac, bustD * 0.55, 0, kAcromionFrontShare, {});
+  torso(q.shoulder, 0.5 * biac + 0.5 * g("neckcircumferencebase", 0.23) / kPi * 1.05, bustD * 0.45, 0, kShoulderSlopeFrontShare, {});
 
   q.thigh_g = g("thighcircumference", 0.37);
   q.lower_thigh_g = g("lowerthighcircumference", 0.245);
@@ -424,6 +430,17 @@ Plan initial_plan(const Person& p, const SynthesisOptions& opts) {
   return q;
 }
 
+// How far the vertical trunk girth's lever, under its depth floor, carries the
+// shoulders forward: the front share added to the acromion and shoulder-slope
+// rings, and the fraction by which the shoulder-slope ring drops from half-way
+// between acromion and neck base. The acromion ring tilts forward-down to pass its
+// front under suprasternale; with more of its depth in front it needs less tilt,
+// and its back rises less (the rise is the height gap times ab / af), so the pin
+// on the trapezius comes down, and with it both sides of the tape.
+double shoulder_forward(const Plan& q) {
+  return kShoulderForward * std::max(0.0, kMinTrunkDepth - q.trunk_depth_factor);
+}
+
 // Build the feature model of a plan.
 FeatureModel build_model(Plan& q) {
   const Topology& topo = builtin_topology();
@@ -448,12 +465,17 @@ FeatureModel build_model(Plan& q) {
   };
 
   // The trunk sections no survey depth fixes follow one depth factor, the lever
-  // of the vertical trunk girth.
+  // of the vertical trunk girth, down to its floor; under the floor the lever
+  // rounds the shoulders instead.
   // The shoulder rings take it fully (the tape's path over the shoulder), the
   // others by its square root.
+  const double depth = std::max(q.trunk_depth_factor, kMinTrunkDepth);
   for (TorsoSectionPlan* t : {&q.waist, &q.underbust, &q.across, &q.shoulder})
-    t->depth_scale = std::sqrt(q.trunk_depth_factor);
-  q.acro.depth_scale = q.trunk_depth_factor;
+    t->depth_scale = std::sqrt(depth);
+  q.acro.depth_scale = depth;
+  const double forward = shoulder_forward(q);
+  q.acro.front_share = kAcromionFrontShare + forward;
+  q.shoulder.front_share = kShoulderSlopeFrontShare + forward;
   torso_section("hip", q.hip, q.z_hip, true);
   {
     // Gluteal cleft: the centre-back key point between the buttock lobes moves in,
@@ -534,8 +556,9 @@ FeatureModel build_model(Plan& q) {
     const double phi = std::asin(s);
     ac.normal = Vec3(std::sin(phi), 0, std::cos(phi));
     ac.reference = Vec3(std::cos(phi), 0, -std::sin(phi));
-    // Shoulder slope: half-way up from the acromion to the neck base, tilted half-way.
-    const double z_ss = 0.5 * (q.z_acro + nb.centre.z());
+    // Shoulder slope: half-way up from the acromion to the neck base (lower when
+    // the shoulders are rounded), tilted half-way.
+    const double z_ss = q.z_acro + (0.5 - shoulder_forward(q)) * (nb.centre.z() - q.z_acro);
     TorsoSectionPlan& sp = q.shoulder;
     torso_section("shoulder_slope", sp, z_ss, false);
     Section& ss = sec("shoulder_slope");
@@ -845,7 +868,7 @@ SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& op
     c.lo = x0 - band, c.hi = x0 + band;
     if (c.target == "crotch_length")
       c.lo = q.crotch_pinch_min - kMaxCleft, c.hi = 2.0 * q.lobe_x + kMaxCrotchFront + 40;
-    if (c.target == "vertical_trunk_girth") c.lo = kMinTrunkDepth, c.hi = kMaxTrunkDepth;
+    if (c.target == "vertical_trunk_girth") c.lo = kMinTrunkLever, c.hi = kMaxTrunkDepth;
     // Shoulder joints moved out to clear a broad chest lengthen the measured path
     // from the acromion over the deltoid; the arm's own segment shortens to match.
     if (c.target == "upper_arm_length") c.lo = (1 - kMaxUpperArmShortening) * x0;
