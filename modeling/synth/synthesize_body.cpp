@@ -538,7 +538,10 @@ FeatureModel build_model(Plan& q) {
     }
     const double a = 0.5 * (lo + hi);
     const Eigen::VectorXd r = radii_for(a);
-    const double sphi = std::clamp((q.z_ce - q.z_su) / (2 * a), -0.8, 0.8);
+    // Up to 64 degrees: a long neck base (cervicale far above suprasternale for
+    // its girth) needs more than the 53 degrees allowed before, which missed
+    // cervicale height for 2 of 200 ANSUR subjects by 3.5 and 6.3 mm.
+    const double sphi = std::clamp((q.z_ce - q.z_su) / (2 * a), -0.9, 0.9);
     const double phi = std::asin(sphi);
     const Vec3 centre(x_nb, 0, q.z_su + 2 * a * kFront * sphi);
     const Vec3 ref(std::cos(phi), 0, -std::sin(phi));
