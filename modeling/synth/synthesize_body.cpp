@@ -388,7 +388,10 @@ Plan initial_plan(const Person& p, const SynthesisOptions& opts) {
   // girth rises from the hip up, and the definition puts the waist at the hip.
   const double waistG = omG > hipG ? omG * 1.005 : std::min(omG, hipG) * (f ? 0.94 : 0.985);
   torso(q.waist, omB * (f ? 0.93 : 0.98), omD * 0.97, waistG, 0.52, {{180, -0.03, 25}});
-  const double ubG = f ? std::max(0.85 * bustG, 1.03 * waistG) : std::max(0.95 * bustG, 1.02 * waistG);
+  // Under the bust's girth: the bust girth is the largest in the band under the
+  // armpits, which an underbust above a thick waist would otherwise take.
+  const double ubG = std::min(0.98 * bustG, f ? std::max(0.85 * bustG, 1.03 * waistG)
+                                                : std::max(0.95 * bustG, 1.02 * waistG));
   torso(q.underbust, 0.5 * (bustB + omB) * 0.98, 0.5 * (bustD + omD) * 0.95, ubG, 0.52,
         {{150, 0.02, 20}, {-150, 0.02, 20}});
   torso(q.armpit, bustB * 0.97, bustD * 0.93, bustG * (f ? 0.93 : 0.975), 0.5,
@@ -472,6 +475,11 @@ FeatureModel build_model(Plan& q) {
   const double depth = std::max(q.trunk_depth_factor, kMinTrunkDepth);
   for (TorsoSectionPlan* t : {&q.waist, &q.underbust, &q.across, &q.shoulder})
     t->depth_scale = std::sqrt(depth);
+  // The waist and underbust stay within the deeper of the bust and navel
+  // sections: deeper, their girth would exceed the bust's, and the bust girth
+  // (the largest in the band under the armpits) and depth would be taken there.
+  for (TorsoSectionPlan* t : {&q.waist, &q.underbust})
+    t->depth_scale = std::min(t->depth_scale, std::max(q.bust.depth, q.omph.depth) / t->depth);
   q.acro.depth_scale = depth;
   const double forward = shoulder_forward(q);
   q.acro.front_share = kAcromionFrontShare + forward;
