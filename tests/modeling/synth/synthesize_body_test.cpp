@@ -17,8 +17,9 @@ namespace sartor::modeling {
 namespace {
 
 // Counterparts the synthesis cannot always meet: both tapes pass through the
-// crotch, and the vertical trunk girth has only the trunk-depth lever. They are
-// held to looser, per-sex bounds here and reported by bench_synth.
+// crotch, and the vertical trunk girth has one lever (trunk depth, then rounded
+// shoulders under its floor). They are held to looser, per-sex bounds here and
+// reported by bench_synth.
 const std::set<std::string> kLooser = {"vertical_trunk_girth", "crotch_length"};
 
 // Looser bounds of one sex: the share of subjects within 2 mm of each.
@@ -30,7 +31,9 @@ struct LooserBounds {
 
 struct Tally {
   std::map<std::string, std::vector<double>> errors;  // |measured - target| per name
-  int bodies = 0, all_within = 0;
+  int bodies = 0;
+  int all_within = 0;       // every strict target within 2 mm
+  int all_within_any = 0;   // every target, the looser ones included
 };
 
 Tally synthesise(const std::vector<Person>& people, int count) {
@@ -40,12 +43,14 @@ Tally synthesise(const std::vector<Person>& people, int count) {
     SynthesisOptions opts;
     opts.arm_abduction_deg = 15 + 30.0 * i / count;
     const auto res = synthesize_body(people[i * stride], opts);
-    bool all = true;
+    bool all = true, all_any = true;
     for (const auto& [name, e] : res.errors) {
       t.errors[name].push_back(std::abs(e));
+      if (std::abs(e) > 2.0) all_any = false;
       if (!kLooser.count(name) && std::abs(e) > 2.0) all = false;
     }
     t.all_within += all;
+    t.all_within_any += all_any;
     ++t.bodies;
   }
   return t;
@@ -69,9 +74,9 @@ void expect_targets_met(const Tally& t, const LooserBounds& looser) {
           << name << ": share within 2 mm";
       continue;
     }
-    // Women and men together are checked in the benchmark; per sex here a few
-    // infeasible rows (a girth beyond any section of its depth) are allowed.
-    EXPECT_GE(share_within(v, 2.0), 0.90) << name << ": share within 2 mm";
+    // Women and men together are checked in the benchmark; per sex here one
+    // infeasible row (a girth beyond any section of its depth) is allowed.
+    EXPECT_GE(share_within(v, 2.0), 0.99) << name << ": share within 2 mm";
     EXPECT_LE(median(v), 0.5) << name << ": median |error| (mm)";
   }
 }
@@ -79,15 +84,17 @@ void expect_targets_met(const Tally& t, const LooserBounds& looser) {
 TEST(SynthesizeBody, hits_ansur_targets_for_100_women) {
   SARTOR_REQUIRE_SHARED_DATA(data);
   const auto t = synthesise(read_ansur(data / "ansur2", Sex::female), 100);
-  expect_targets_met(t, {.crotch_length_within = 0.96, .vertical_trunk_girth_within = 0.88});
-  EXPECT_GE(t.all_within, 80) << "women with every strict target within 2 mm";
+  expect_targets_met(t, {.crotch_length_within = 0.99, .vertical_trunk_girth_within = 0.98});
+  EXPECT_GE(t.all_within, 99) << "women with every strict target within 2 mm";
+  EXPECT_GE(t.all_within_any, 96) << "women with every target within 2 mm";
 }
 
 TEST(SynthesizeBody, hits_ansur_targets_for_100_men) {
   SARTOR_REQUIRE_SHARED_DATA(data);
   const auto t = synthesise(read_ansur(data / "ansur2", Sex::male), 100);
-  expect_targets_met(t, {.crotch_length_within = 0.92, .vertical_trunk_girth_within = 0.80});
-  EXPECT_GE(t.all_within, 80) << "men with every strict target within 2 mm";
+  expect_targets_met(t, {.crotch_length_within = 0.95, .vertical_trunk_girth_within = 0.97});
+  EXPECT_GE(t.all_within, 98) << "men with every strict target within 2 mm";
+  EXPECT_GE(t.all_within_any, 94) << "men with every target within 2 mm";
 }
 
 TEST(SynthesizeBody, sampled_people_build_valid_bodies) {
