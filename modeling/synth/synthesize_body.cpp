@@ -62,7 +62,7 @@ constexpr double kMaxUpperArmShortening = 0.3;
 // beyond what the breadth and depth give is reached more cheaply by splitting the
 // depth unevenly (a half-superellipse's perimeter grows faster than its depth), so
 // a weak share let chest rings slide back and the rings above and below slide
-// forward: a zigzag profile whose vertical trunk tape was up to 70 mm too long.
+// forward: a zigzag profile whose vertical trunk tape was over 60 mm too long.
 // At this weight the split stays within a few mm of the share and the girth is
 // met with breadth and exponent instead.
 constexpr double kShareWeight = 2.0;
