@@ -1091,6 +1091,26 @@ void Detector::run() {
     V["shoulder_length"] = sl / 2;
   }
 
+  // Upper-trunk depth: the front-back extent of the centre line at mid-armscye
+  // (where across back and front are taken), over the depth synthesis gives
+  // that ring for this bust depth (0.82 of it, times the square root of the
+  // factor). It sets the shoulder rings' depth, which no survey measurement
+  // fixes, and through it the armholes, the across lengths and the tapes over
+  // the shoulder.
+  {
+    const double z_across = 0.5 * (z_ax + V["acromion_height"]);
+    const Slab q = slab(C, horizontal(z_across), 1.5, 0.3 * H, [](const Vec3& p) { return std::abs(p.y()) < 10; });
+    if (q.rows() >= 12 && V["bust_depth"] > 0) {
+      std::vector<double> x(q.rows());
+      for (int i = 0; i < q.rows(); ++i) x[i] = q(i, 0);
+      std::sort(x.begin(), x.end());
+      const int k = 3;
+      const double depth = (std::accumulate(x.end() - k, x.end(), 0.0) - std::accumulate(x.begin(), x.begin() + k, 0.0)) / k;
+      const double ratio = depth / (0.82 * V["bust_depth"]);
+      out.trunk_depth_factor = ratio * ratio;
+    }
+  }
+
   // Arms: girths of sections square to each arm's axis; the elbow and the wrist
   // are the narrowest places of the upper and the lower half.
   {
@@ -1315,6 +1335,7 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
   SynthesisOptions opts;
   opts.arm_abduction_deg = std::clamp(m.arm_abduction_deg, 10.0, 55.0);
   opts.stance_width_mm = m.stance_mm;
+  opts.trunk_depth_factor = m.trunk_depth_factor;
   SynthesisResult r = synthesize_body(p, opts);
   FeatureModel model = r.model;
   if (fits) fits->clear();

@@ -29,6 +29,9 @@ struct CloudMeasures {
   double arm_abduction_deg = 30;  ///< mean of both arms, from the vertical
   double stance_mm = 0;           ///< distance of the ankle centres
   bool female = true;             ///< the bust stands out from the underbust
+  /// Upper-trunk depth at mid-armscye over synthesis's default for this bust
+  /// depth (SynthesisOptions::trunk_depth_factor).
+  double trunk_depth_factor = 1;
   std::array<Vec3, 2> arm_point{};   ///< a point on each arm's axis (left, right)
   std::array<Vec3, 2> arm_dir{};     ///< each arm's direction, shoulder to hand
   std::array<double, 2> arm_radius{};  ///< each upper arm's radius, mm

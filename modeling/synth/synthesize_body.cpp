@@ -409,6 +409,9 @@ Plan initial_plan(const Person& p, const SynthesisOptions& opts) {
   q.L_lower = g("sleeveoutseam", 0.335) - g("shoulderelbowlength", 0.205);
   q.abduction_deg = std::clamp(opts.arm_abduction_deg, 10.0, 60.0);
   q.stance = opts.stance_width_mm > 0 ? opts.stance_width_mm : 0.11 * H;
+  q.trunk_depth_factor = std::isfinite(opts.trunk_depth_factor)
+                             ? std::clamp(opts.trunk_depth_factor, kMinTrunkDepth, kMaxTrunkDepth)
+                             : 1.0;
   return q;
 }
 

@@ -21,6 +21,10 @@ namespace sartor::modeling {
 struct SynthesisOptions {
   double arm_abduction_deg = 30;   ///< arms away from the body, 15-45 (scanning posture)
   double stance_width_mm = 0;      ///< ankle centre distance; 0: 0.11 of stature
+  /// Depth of the upper-trunk rings no survey depth fixes (across, acromion,
+  /// shoulder slope; waist and underbust by its square root) relative to their
+  /// defaults. A scan measures it; a vertical trunk girth target overrides it.
+  double trunk_depth_factor = 1;
   int max_iterations = 16;         ///< outer re-measure loops
   double tolerance_mm = 0.3;       ///< stop when every target is this close
 };
