@@ -329,6 +329,27 @@ Slab rows_of(const Slab& q, const std::vector<int>& rows) {
 
 // ---- the detector ---------------------------------------------------------------
 
+// The gap between a hanging arm and the torso closes upwards as a wedge whose
+// apex is the armpit crease; the points show it open only while it is wider than
+// their spacing, so it seems to close below the crease, the more so the closer
+// the arm hangs. The rest of the rise: the width's straight-line trend over the
+// last 15 mm the gap was followed, carried on to zero (at most 20 mm; 0 when
+// the gap does not narrow).
+double wedge_rest(const std::vector<Vec2>& narrowing, double top) {
+  double n = 0, sz = 0, sw = 0, szz = 0, szw = 0;
+  for (const Vec2& p : narrowing) {
+    if (p.x() < top - 15) continue;
+    n += 1, sz += p.x(), sw += p.y(), szz += p.x() * p.x(), szw += p.x() * p.y();
+  }
+  if (n < 5) return 0;
+  const double v = szz - sz * sz / n;
+  if (v < 1e-9) return 0;
+  const double slope = (szw - sz * sw / n) / v;  // width per mm of height
+  if (slope > -0.05) return 0;
+  const double w_top = (sw - slope * sz) / n + slope * top;
+  return std::clamp(-w_top / slope, 0.0, 20.0);
+}
+
 struct ArmAxis {
   Vec3 p = Vec3::Zero(), d = -Vec3::UnitZ();  // a point and the direction down the arm
   double r = 40;                              // its radius (upper arm)
@@ -623,6 +644,7 @@ void Detector::run() {
       // Follow the gap up, 1 mm at a time, in front of the arm's extent, until
       // it closes.
       double apex = z0;
+      std::vector<Vec2> narrowing;  // (height, gap width) of each step the gap followed
       if (arm_side < 1e17 && arm_side > torso_side) {
         double g0 = torso_side, g1 = arm_side, width = arm_side - torso_side;
         int wider = 0;
@@ -653,9 +675,10 @@ void Detector::run() {
           wider = 0;
           apex = z;
           g0 = b0, g1 = b1, width = best;
+          narrowing.emplace_back(z, best);
         }
       }
-      zs[s] = apex;
+      zs[s] = apex + wedge_rest(narrowing, apex);
     }
     z_ax = 0.5 * (zs[0] + zs[1]);
     V["axilla_height"] = z_ax;
