@@ -273,6 +273,25 @@ Contour contour_of(Slab q, int B = 96, bool recentre = true, int min_count = 2) 
   return c;
 }
 
+// The neck's own contour in the neck-base plane, about the plane's centre (the
+// neck's axis lies midway between the two neck points). Where the plane runs
+// out onto the shoulders beside the neck, the innermost points of a sector are
+// the shoulder's top, far outside the neck: sectors beyond 1.25 times the
+// median radius are holes, filled from the neck's sides (§5.4).
+Contour neck_contour(const Cloud& cloud, const Plane& pl, double rmax) {
+  Contour c = contour_of(slab(cloud, pl, 2.0, rmax), 96, false);
+  if (!c.ok) return c;
+  std::vector<double> r;
+  for (int j = 0; j < c.polar.bins(); ++j)
+    if (c.polar.seen[j]) r.push_back(c.polar.r[j]);
+  std::nth_element(r.begin(), r.begin() + std::ptrdiff_t(r.size() / 2), r.end());
+  const double limit = 1.25 * r[r.size() / 2];
+  for (int j = 0; j < c.polar.bins(); ++j)
+    if (c.polar.seen[j] && c.polar.r[j] > limit) c.polar.seen[j] = 0;
+  c.ok = fill_holes(c.polar);
+  return c;
+}
+
 // ---- connected parts of a horizontal slice ----------------------------------
 
 struct Comp {
@@ -991,6 +1010,7 @@ void Detector::run() {
   // up the neck.
   Vec3 nb_c, nb_n;
   double neck_half = 60;
+  bool neck_base_trusted = false;
   {
     const Vec3 su(x_su, 0, z_su), ce(x_ce, 0, z_ce);
     const Vec3 d = su - ce;
@@ -999,7 +1019,7 @@ void Detector::run() {
     nb_c = 0.5 * (su + ce);
     const Plane pl = plane_with(nb_c, nb_n, d);
     // Within 1.5 half-depths of the centre: not the shoulders beside the neck.
-    Contour c = contour_of(slab(C, pl, 2.0, std::min(0.065 * H, 0.75 * d.norm())));
+    Contour c = neck_contour(C, pl, std::min(0.065 * H, 0.75 * d.norm()));
     if (!c.ok) throw InvalidInputError("no neck found above the shoulders");
     V["neck_base_girth"] = c.girth();
     neck_half = 0.5 * c.extent_v();
@@ -1018,6 +1038,9 @@ void Detector::run() {
       if (mt.ok && mt.polar.holes <= m.polar.holes + mt.polar.bins() / 8) neck_g = std::min(neck_g, mt.girth());
     }
     V["neck_girth"] = neck_g;
+    // A neck base no larger than the mid-neck, or half as large again, is a
+    // plane through misplaced neck points: synthesis keeps its prior then.
+    neck_base_trusted = V["neck_base_girth"] > 0.95 * neck_g && V["neck_base_girth"] < 1.45 * neck_g;
   }
   // Head: its largest horizontal girth (the brow ring).
   {
@@ -1278,8 +1301,8 @@ void Detector::run() {
     // (Measured against synthesis truth these err by more than the population's
     // spread: bench_scan in the README. Synthesis takes its priors instead.)
     static const std::set<std::string> kUntrusted = {
-        "vertical_trunk_girth", "crotch_length", "shoulder_length", "neck_base_girth"};
-    if (kUntrusted.count(m.name)) continue;
+        "vertical_trunk_girth", "crotch_length", "shoulder_length"};
+    if (kUntrusted.count(m.name) || (m.name == "neck_base_girth" && !neck_base_trusted)) continue;
     if (!m.ansur.empty() && V.count(m.name) && std::isfinite(V[m.name])) A[m.ansur] = V[m.name];
   }
 }
