@@ -1370,6 +1370,15 @@ void fit_section(Section& s, const std::vector<double>& angles, const std::vecto
   fit.max_mm = mx;
 }
 
+// Convex-hull perimeter of a section's ring sampled at `angles`, as measure()
+// takes a girth.
+double ring_girth(const Section& s, const std::vector<double>& angles) {
+  const std::vector<double> r = polar_resample(section_contour(s.radii, s.tension), angles);
+  Points2 q(int(angles.size()), 2);
+  for (int j = 0; j < q.rows(); ++j) q.row(j) << r[j] * std::cos(angles[j]), r[j] * std::sin(angles[j]);
+  return hull_perimeter(q);
+}
+
 }  // namespace
 
 FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
@@ -1409,6 +1418,9 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
     SectionFit fit;
     fit.name = name;
     Slab q;
+    Points2 slice;  // torso: the slice's contour about the section's centre
+    double slice_girth = 0;
+    const bool upper = name == "bust" || name == "underbust";
     // Limbs: only their own surface (not the thigh beside a hand).
     const double rmax = (part == 0 ? 2.0 : 1.45) * sec.radii.maxCoeff();
     const Plane pl = plane_with(sec.centre, sec.normal, sec.reference);
@@ -1416,10 +1428,12 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
       // Torso: the horizontal slice without the arms, about the section's centre.
       Contour c = d.torso_slice(sec.centre.z());
       if (!c.ok) continue;
-      const Points2 poly = polygon(c.polar);
-      q.resize(poly.rows(), 3);
-      for (int i = 0; i < poly.rows(); ++i)
-        q.row(i) << poly(i, 0) + c.centre.x() - sec.centre.x(), poly(i, 1) + c.centre.y() - sec.centre.y(), 0;
+      slice = polygon(c.polar);
+      slice.col(0).array() += c.centre.x() - sec.centre.x();
+      slice.col(1).array() += c.centre.y() - sec.centre.y();
+      slice_girth = c.girth();
+      q.resize(slice.rows(), 3);
+      for (int i = 0; i < slice.rows(); ++i) q.row(i) << slice(i, 0), slice(i, 1), 0;
       fit.holes = c.polar.holes;
     } else {
       const bool left = name.ends_with("_left");
@@ -1447,6 +1461,11 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
     // The target radii at the ring's own angles.
     std::vector<double> angles(S), target(S);
     for (int j = 0; j < S; ++j) angles[j] = 2 * kPi * j / S, target[j] = radius_at(c.polar, angles[j]);
+    // The bust and underbust rings: the slice's own contour at the ring's angles.
+    // (Binned again into the ring's fewer sectors, its 96 samples leave sectors
+    // of one sample, which count as holes, and the chords that fill them fall
+    // inside the bust.)
+    if (upper) target = polar_resample(slice, angles);
     // A contour far from the synthesised one is a wrong slice: keep synthesis.
     // On the torso, synthesis only guesses some girths (the natural waist from
     // the navel's, the underbust from the bust's), so the synthesised section is
@@ -1466,6 +1485,14 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
     if (dev > (part == 0 ? 0.5 : 0.35)) continue;
     sec.radii *= scale;  // the fit starts from the scaled section
     fit_section(sec, angles, target, fit);
+    // A least-squares spline cuts the contour's peaks (the bust points, the
+    // shoulder blades) and fills its hollows; a tape spans the peaks. On the
+    // upper torso, whose girths are taken at these rings, the fitted shape is
+    // scaled to the slice's own hull girth.
+    if (upper) {
+      const double g = ring_girth(sec, angles);
+      if (g > 0) sec.radii *= slice_girth / g;
+    }
     (void)H;
     if (fits) fits->push_back(fit);
   }
