@@ -742,7 +742,16 @@ void Detector::run() {
     V["bust_height"] = z_bust;
     V["bust_girth"] = l.girth;
     V["bust_depth"] = l.depth;
-    A["chestbreadth"] = l.breadth;
+    // ANSUR's chest breadth is taken between the arms, under the armpits;
+    // synthesis builds the armpit ring 0.97 as broad and the across ring from
+    // it: the torso's breadth just under the armpits, the least over the 12 mm
+    // below the crease (where the slice still joins an arm it only widens).
+    double chest_b = 1e18;
+    for (double z = z_ax - 16; z <= z_ax - 4; z += 3) {
+      const Contour c = torso_slice(z);
+      if (c.ok) chest_b = std::min(chest_b, c.extent_v());
+    }
+    A["chestbreadth"] = chest_b < 1e17 ? chest_b / 0.97 : l.breadth;
     // Sex from the bust's prominence over the underbust (synthesis shapes breasts).
     const Level u = level_at(z_bust - 0.04 * H);
     out.female = l.girth - u.girth > 0.06 * l.girth;
