@@ -1379,6 +1379,23 @@ void fit_section(Section& s, const std::vector<double>& angles, const std::vecto
   fit.max_mm = mx;
 }
 
+// The torso under the armpits, where the chest girth is taken. At the crease
+// the arm joins the slice, and just below it the slice may still hold part of
+// the arm's top, which the arm's axis (fitted further down the arm) leaves
+// out: of the slices 5-14 mm below the crease, the one of least girth; none
+// broader than the torso at the bust by more than 10 mm (an arm's width).
+Contour armpit_slice(Detector& d, double z_armpit, double z_bust) {
+  const Contour bust = d.torso_slice(z_bust);
+  Contour best;
+  if (!bust.ok) return best;
+  for (double dz = 5; dz <= 14; dz += 3) {
+    Contour c = d.torso_slice(z_armpit - dz);
+    if (!c.ok || c.extent_v() > bust.extent_v() + 10) continue;
+    if (!best.ok || c.girth() < best.girth()) best = std::move(c);
+  }
+  return best;
+}
+
 // Convex-hull perimeter of a section's ring sampled at `angles`, as measure()
 // takes a girth.
 double ring_girth(const Section& s, const std::vector<double>& angles) {
@@ -1414,7 +1431,7 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
     d.arm[s].ok = true;
   }
   const double H = d.H;
-  std::vector<std::string> names = {"hip", "omphalion", "waist", "underbust", "bust"};
+  std::vector<std::string> names = {"hip", "omphalion", "waist", "underbust", "bust", "armpit"};
   for (const char* side : {"left", "right"}) {
     for (const char* b : {"mid_thigh", "lower_thigh", "knee", "calf", "ankle", "upper_arm", "elbow", "forearm", "wrist"})
       names.push_back(std::string(b) + "_" + side);
@@ -1429,13 +1446,14 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
     Slab q;
     Points2 slice;  // torso: the slice's contour about the section's centre
     double slice_girth = 0;
-    const bool upper = name == "bust" || name == "underbust";
+    const bool upper = name == "bust" || name == "underbust" || name == "armpit";
     // Limbs: only their own surface (not the thigh beside a hand).
     const double rmax = (part == 0 ? 2.0 : 1.45) * sec.radii.maxCoeff();
     const Plane pl = plane_with(sec.centre, sec.normal, sec.reference);
     if (part == 0) {
       // Torso: the horizontal slice without the arms, about the section's centre.
       Contour c = d.torso_slice(sec.centre.z());
+      if (name == "armpit") c = armpit_slice(d, sec.centre.z(), model.sections[topo.section("bust")].centre.z());
       if (!c.ok) continue;
       slice = polygon(c.polar);
       slice.col(0).array() += c.centre.x() - sec.centre.x();
@@ -1470,7 +1488,7 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
     // The target radii at the ring's own angles.
     std::vector<double> angles(S), target(S);
     for (int j = 0; j < S; ++j) angles[j] = 2 * kPi * j / S, target[j] = radius_at(c.polar, angles[j]);
-    // The bust and underbust rings: the slice's own contour at the ring's angles.
+    // The upper torso rings: the slice's own contour at the ring's angles.
     // (Binned again into the ring's fewer sectors, its 96 samples leave sectors
     // of one sample, which count as holes, and the chords that fill them fall
     // inside the bust.)
