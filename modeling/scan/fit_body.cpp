@@ -352,8 +352,8 @@ Slab rows_of(const Slab& q, const std::vector<int>& rows) {
 // apex is the armpit crease; the points show it open only while it is wider than
 // their spacing, so it seems to close below the crease, the more so the closer
 // the arm hangs. The rest of the rise: the width's straight-line trend over the
-// last 15 mm the gap was followed, carried on to zero (at most 20 mm; 0 when
-// the gap does not narrow).
+// last 15 mm the gap was followed, carried on to zero (at most 10 mm: further
+// is a gap that was never a wedge; 0 when the gap does not narrow).
 double wedge_rest(const std::vector<Vec2>& narrowing, double top) {
   double n = 0, sz = 0, sw = 0, szz = 0, szw = 0;
   for (const Vec2& p : narrowing) {
@@ -366,7 +366,7 @@ double wedge_rest(const std::vector<Vec2>& narrowing, double top) {
   const double slope = (szw - sz * sw / n) / v;  // width per mm of height
   if (slope > -0.05) return 0;
   const double w_top = (sw - slope * sz) / n + slope * top;
-  return std::clamp(-w_top / slope, 0.0, 20.0);
+  return std::clamp(-w_top / slope, 0.0, 10.0);
 }
 
 struct ArmAxis {
@@ -751,7 +751,9 @@ void Detector::run() {
       const Contour c = torso_slice(z);
       if (c.ok) chest_b = std::min(chest_b, c.extent_v());
     }
-    A["chestbreadth"] = chest_b < 1e17 ? chest_b / 0.97 : l.breadth;
+    // Never broader than the bust's own slice: a slice under an armpit found
+    // too high still holds the arms.
+    A["chestbreadth"] = std::min(chest_b / 0.97, l.breadth);
     // Sex from the bust's prominence over the underbust (synthesis shapes breasts).
     const Level u = level_at(z_bust - 0.04 * H);
     out.female = l.girth - u.girth > 0.06 * l.girth;
