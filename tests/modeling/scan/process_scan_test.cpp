@@ -5,9 +5,12 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
+#include <map>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "modeling/body/build_mesh.h"
 #include "modeling/body/check_mesh.h"
@@ -78,6 +81,39 @@ TEST(ProcessScan, synthetic_woman_is_measured_and_modelled) {
 TEST(ProcessScan, synthetic_man_with_arms_close_is_measured) {
   const Case c = make_case(Sex::male, 1, 18);
   expect_close(c, process_scan(c.scan.points, {}, "man.ply"));
+}
+
+// The upper body, over two women and two men (one with arms hanging close):
+// mean absolute errors against the synthesis truth. Before the upper-trunk
+// depth was measured, the chest breadth taken under the armpits and the
+// bust and armpit rings refitted, the 40-body bench had across back and front
+// 27 and 24 mm, bust 12 (a -12 mm bias), chest 20 and neck base 27 mm (a prior).
+TEST(ProcessScan, upper_body_girths_and_across_lengths) {
+  const std::vector<std::string> names{"across_back", "across_front", "bust_girth", "chest_girth",
+                                       "neck_base_girth"};
+  std::map<std::string, double> mae;
+  int chest_within = 0;
+  const Case cases[] = {make_case(Sex::female, 0), make_case(Sex::female, 2, 22, 7),
+                        make_case(Sex::male, 1, 18), make_case(Sex::male, 3, 35, 9)};
+  for (const Case& c : cases) {
+    const ScanResult r = process_scan(c.scan.points, {}, "body.ply");
+    for (const auto& n : names) {
+      const double e = r.measured.values[n] - c.truth.measured.values[n];
+      mae[n] += std::abs(e) / 4;
+      if (n == "chest_girth" && std::abs(e) < 12) ++chest_within;
+      std::printf("%s %+.1f  ", n.c_str(), e);
+    }
+    std::printf("\n");
+  }
+  EXPECT_LT(mae["across_back"], 8);
+  EXPECT_LT(mae["across_front"], 8);
+  EXPECT_LT(mae["bust_girth"], 6);
+  // The chest girth (the armpit ring) comes from the slice under the armpits
+  // where one is clean; the man whose arms hang at 18 degrees has none (the
+  // arms stay in it) and keeps synthesis's ring, whose fit stops about 50 mm
+  // short on such men (README, known gaps): 3 of 4.
+  EXPECT_GE(chest_within, 3);
+  EXPECT_LT(mae["neck_base_girth"], 10);
 }
 
 TEST(ProcessScan, metres_and_y_up_give_the_same_body) {
