@@ -273,6 +273,25 @@ Contour contour_of(Slab q, int B = 96, bool recentre = true, int min_count = 2) 
   return c;
 }
 
+// The neck's own contour in the neck-base plane, about the plane's centre (the
+// neck's axis lies midway between the two neck points). Where the plane runs
+// out onto the shoulders beside the neck, the innermost points of a sector are
+// the shoulder's top, far outside the neck: sectors beyond 1.25 times the
+// median radius are holes, filled from the neck's sides (§5.4).
+Contour neck_contour(const Cloud& cloud, const Plane& pl, double rmax) {
+  Contour c = contour_of(slab(cloud, pl, 2.0, rmax), 96, false);
+  if (!c.ok) return c;
+  std::vector<double> r;
+  for (int j = 0; j < c.polar.bins(); ++j)
+    if (c.polar.seen[j]) r.push_back(c.polar.r[j]);
+  std::nth_element(r.begin(), r.begin() + std::ptrdiff_t(r.size() / 2), r.end());
+  const double limit = 1.25 * r[r.size() / 2];
+  for (int j = 0; j < c.polar.bins(); ++j)
+    if (c.polar.seen[j] && c.polar.r[j] > limit) c.polar.seen[j] = 0;
+  c.ok = fill_holes(c.polar);
+  return c;
+}
+
 // ---- connected parts of a horizontal slice ----------------------------------
 
 struct Comp {
@@ -328,6 +347,27 @@ Slab rows_of(const Slab& q, const std::vector<int>& rows) {
 }
 
 // ---- the detector ---------------------------------------------------------------
+
+// The gap between a hanging arm and the torso closes upwards as a wedge whose
+// apex is the armpit crease; the points show it open only while it is wider than
+// their spacing, so it seems to close below the crease, the more so the closer
+// the arm hangs. The rest of the rise: the width's straight-line trend over the
+// last 15 mm the gap was followed, carried on to zero (at most 10 mm: further
+// is a gap that was never a wedge; 0 when the gap does not narrow).
+double wedge_rest(const std::vector<Vec2>& narrowing, double top) {
+  double n = 0, sz = 0, sw = 0, szz = 0, szw = 0;
+  for (const Vec2& p : narrowing) {
+    if (p.x() < top - 15) continue;
+    n += 1, sz += p.x(), sw += p.y(), szz += p.x() * p.x(), szw += p.x() * p.y();
+  }
+  if (n < 5) return 0;
+  const double v = szz - sz * sz / n;
+  if (v < 1e-9) return 0;
+  const double slope = (szw - sz * sw / n) / v;  // width per mm of height
+  if (slope > -0.05) return 0;
+  const double w_top = (sw - slope * sz) / n + slope * top;
+  return std::clamp(-w_top / slope, 0.0, 10.0);
+}
 
 struct ArmAxis {
   Vec3 p = Vec3::Zero(), d = -Vec3::UnitZ();  // a point and the direction down the arm
@@ -623,6 +663,7 @@ void Detector::run() {
       // Follow the gap up, 1 mm at a time, in front of the arm's extent, until
       // it closes.
       double apex = z0;
+      std::vector<Vec2> narrowing;  // (height, gap width) of each step the gap followed
       if (arm_side < 1e17 && arm_side > torso_side) {
         double g0 = torso_side, g1 = arm_side, width = arm_side - torso_side;
         int wider = 0;
@@ -653,9 +694,10 @@ void Detector::run() {
           wider = 0;
           apex = z;
           g0 = b0, g1 = b1, width = best;
+          narrowing.emplace_back(z, best);
         }
       }
-      zs[s] = apex;
+      zs[s] = apex + wedge_rest(narrowing, apex);
     }
     z_ax = 0.5 * (zs[0] + zs[1]);
     V["axilla_height"] = z_ax;
@@ -700,7 +742,18 @@ void Detector::run() {
     V["bust_height"] = z_bust;
     V["bust_girth"] = l.girth;
     V["bust_depth"] = l.depth;
-    A["chestbreadth"] = l.breadth;
+    // ANSUR's chest breadth is taken between the arms, under the armpits;
+    // synthesis builds the armpit ring 0.97 as broad and the across ring from
+    // it: the torso's breadth just under the armpits, the least over the 12 mm
+    // below the crease (where the slice still joins an arm it only widens).
+    double chest_b = 1e18;
+    for (double z = z_ax - 16; z <= z_ax - 4; z += 3) {
+      const Contour c = torso_slice(z);
+      if (c.ok) chest_b = std::min(chest_b, c.extent_v());
+    }
+    // Never broader than the bust's own slice: a slice under an armpit found
+    // too high still holds the arms.
+    A["chestbreadth"] = std::min(chest_b / 0.97, l.breadth);
     // Sex from the bust's prominence over the underbust (synthesis shapes breasts).
     const Level u = level_at(z_bust - 0.04 * H);
     out.female = l.girth - u.girth > 0.06 * l.girth;
@@ -968,6 +1021,7 @@ void Detector::run() {
   // up the neck.
   Vec3 nb_c, nb_n;
   double neck_half = 60;
+  bool neck_base_trusted = false;
   {
     const Vec3 su(x_su, 0, z_su), ce(x_ce, 0, z_ce);
     const Vec3 d = su - ce;
@@ -976,7 +1030,7 @@ void Detector::run() {
     nb_c = 0.5 * (su + ce);
     const Plane pl = plane_with(nb_c, nb_n, d);
     // Within 1.5 half-depths of the centre: not the shoulders beside the neck.
-    Contour c = contour_of(slab(C, pl, 2.0, std::min(0.065 * H, 0.75 * d.norm())));
+    Contour c = neck_contour(C, pl, std::min(0.065 * H, 0.75 * d.norm()));
     if (!c.ok) throw InvalidInputError("no neck found above the shoulders");
     V["neck_base_girth"] = c.girth();
     neck_half = 0.5 * c.extent_v();
@@ -995,6 +1049,9 @@ void Detector::run() {
       if (mt.ok && mt.polar.holes <= m.polar.holes + mt.polar.bins() / 8) neck_g = std::min(neck_g, mt.girth());
     }
     V["neck_girth"] = neck_g;
+    // A neck base no larger than the mid-neck, or half as large again, is a
+    // plane through misplaced neck points: synthesis keeps its prior then.
+    neck_base_trusted = V["neck_base_girth"] > 0.95 * neck_g && V["neck_base_girth"] < 1.45 * neck_g;
   }
   // Head: its largest horizontal girth (the brow ring).
   {
@@ -1089,6 +1146,26 @@ void Detector::run() {
       sl += (acro[s] - side_neck).norm();
     }
     V["shoulder_length"] = sl / 2;
+  }
+
+  // Upper-trunk depth: the front-back extent of the centre line at mid-armscye
+  // (where across back and front are taken), over the depth synthesis gives
+  // that ring for this bust depth (0.82 of it, times the square root of the
+  // factor). It sets the shoulder rings' depth, which no survey measurement
+  // fixes, and through it the armholes, the across lengths and the tapes over
+  // the shoulder.
+  {
+    const double z_across = 0.5 * (z_ax + V["acromion_height"]);
+    const Slab q = slab(C, horizontal(z_across), 1.5, 0.3 * H, [](const Vec3& p) { return std::abs(p.y()) < 10; });
+    if (q.rows() >= 12 && V["bust_depth"] > 0) {
+      std::vector<double> x(q.rows());
+      for (int i = 0; i < q.rows(); ++i) x[i] = q(i, 0);
+      std::sort(x.begin(), x.end());
+      const int k = 3;
+      const double depth = (std::accumulate(x.end() - k, x.end(), 0.0) - std::accumulate(x.begin(), x.begin() + k, 0.0)) / k;
+      const double ratio = depth / (0.82 * V["bust_depth"]);
+      out.trunk_depth_factor = ratio * ratio;
+    }
   }
 
   // Arms: girths of sections square to each arm's axis; the elbow and the wrist
@@ -1235,8 +1312,8 @@ void Detector::run() {
     // (Measured against synthesis truth these err by more than the population's
     // spread: bench_scan in the README. Synthesis takes its priors instead.)
     static const std::set<std::string> kUntrusted = {
-        "vertical_trunk_girth", "crotch_length", "shoulder_length", "neck_base_girth"};
-    if (kUntrusted.count(m.name)) continue;
+        "vertical_trunk_girth", "crotch_length", "shoulder_length"};
+    if (kUntrusted.count(m.name) || (m.name == "neck_base_girth" && !neck_base_trusted)) continue;
     if (!m.ansur.empty() && V.count(m.name) && std::isfinite(V[m.name])) A[m.ansur] = V[m.name];
   }
 }
@@ -1304,6 +1381,32 @@ void fit_section(Section& s, const std::vector<double>& angles, const std::vecto
   fit.max_mm = mx;
 }
 
+// The torso under the armpits, where the chest girth is taken. At the crease
+// the arm joins the slice, and just below it the slice may still hold part of
+// the arm's top, which the arm's axis (fitted further down the arm) leaves
+// out: of the slices 5-14 mm below the crease, the one of least girth; none
+// broader than the torso at the bust by more than 10 mm (an arm's width).
+Contour armpit_slice(Detector& d, double z_armpit, double z_bust) {
+  const Contour bust = d.torso_slice(z_bust);
+  Contour best;
+  if (!bust.ok) return best;
+  for (double dz = 5; dz <= 14; dz += 3) {
+    Contour c = d.torso_slice(z_armpit - dz);
+    if (!c.ok || c.extent_v() > bust.extent_v() + 10) continue;
+    if (!best.ok || c.girth() < best.girth()) best = std::move(c);
+  }
+  return best;
+}
+
+// Convex-hull perimeter of a section's ring sampled at `angles`, as measure()
+// takes a girth.
+double ring_girth(const Section& s, const std::vector<double>& angles) {
+  const std::vector<double> r = polar_resample(section_contour(s.radii, s.tension), angles);
+  Points2 q(int(angles.size()), 2);
+  for (int j = 0; j < q.rows(); ++j) q.row(j) << r[j] * std::cos(angles[j]), r[j] * std::sin(angles[j]);
+  return hull_perimeter(q);
+}
+
 }  // namespace
 
 FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
@@ -1315,6 +1418,7 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
   SynthesisOptions opts;
   opts.arm_abduction_deg = std::clamp(m.arm_abduction_deg, 10.0, 55.0);
   opts.stance_width_mm = m.stance_mm;
+  opts.trunk_depth_factor = m.trunk_depth_factor;
   SynthesisResult r = synthesize_body(p, opts);
   FeatureModel model = r.model;
   if (fits) fits->clear();
@@ -1329,7 +1433,7 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
     d.arm[s].ok = true;
   }
   const double H = d.H;
-  std::vector<std::string> names = {"hip", "omphalion", "waist", "underbust", "bust"};
+  std::vector<std::string> names = {"hip", "omphalion", "waist", "underbust", "bust", "armpit"};
   for (const char* side : {"left", "right"}) {
     for (const char* b : {"mid_thigh", "lower_thigh", "knee", "calf", "ankle", "upper_arm", "elbow", "forearm", "wrist"})
       names.push_back(std::string(b) + "_" + side);
@@ -1342,17 +1446,23 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
     SectionFit fit;
     fit.name = name;
     Slab q;
+    Points2 slice;  // torso: the slice's contour about the section's centre
+    double slice_girth = 0;
+    const bool upper = name == "bust" || name == "underbust" || name == "armpit";
     // Limbs: only their own surface (not the thigh beside a hand).
     const double rmax = (part == 0 ? 2.0 : 1.45) * sec.radii.maxCoeff();
     const Plane pl = plane_with(sec.centre, sec.normal, sec.reference);
     if (part == 0) {
       // Torso: the horizontal slice without the arms, about the section's centre.
       Contour c = d.torso_slice(sec.centre.z());
+      if (name == "armpit") c = armpit_slice(d, sec.centre.z(), model.sections[topo.section("bust")].centre.z());
       if (!c.ok) continue;
-      const Points2 poly = polygon(c.polar);
-      q.resize(poly.rows(), 3);
-      for (int i = 0; i < poly.rows(); ++i)
-        q.row(i) << poly(i, 0) + c.centre.x() - sec.centre.x(), poly(i, 1) + c.centre.y() - sec.centre.y(), 0;
+      slice = polygon(c.polar);
+      slice.col(0).array() += c.centre.x() - sec.centre.x();
+      slice.col(1).array() += c.centre.y() - sec.centre.y();
+      slice_girth = c.girth();
+      q.resize(slice.rows(), 3);
+      for (int i = 0; i < slice.rows(); ++i) q.row(i) << slice(i, 0), slice(i, 1), 0;
       fit.holes = c.polar.holes;
     } else {
       const bool left = name.ends_with("_left");
@@ -1380,6 +1490,11 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
     // The target radii at the ring's own angles.
     std::vector<double> angles(S), target(S);
     for (int j = 0; j < S; ++j) angles[j] = 2 * kPi * j / S, target[j] = radius_at(c.polar, angles[j]);
+    // The upper torso rings: the slice's own contour at the ring's angles.
+    // (Binned again into the ring's fewer sectors, its 96 samples leave sectors
+    // of one sample, which count as holes, and the chords that fill them fall
+    // inside the bust.)
+    if (upper) target = polar_resample(slice, angles);
     // A contour far from the synthesised one is a wrong slice: keep synthesis.
     // On the torso, synthesis only guesses some girths (the natural waist from
     // the navel's, the underbust from the bust's), so the synthesised section is
@@ -1399,6 +1514,14 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
     if (dev > (part == 0 ? 0.5 : 0.35)) continue;
     sec.radii *= scale;  // the fit starts from the scaled section
     fit_section(sec, angles, target, fit);
+    // A least-squares spline cuts the contour's peaks (the bust points, the
+    // shoulder blades) and fills its hollows; a tape spans the peaks. On the
+    // upper torso, whose girths are taken at these rings, the fitted shape is
+    // scaled to the slice's own hull girth.
+    if (upper) {
+      const double g = ring_girth(sec, angles);
+      if (g > 0) sec.radii *= slice_girth / g;
+    }
     (void)H;
     if (fits) fits->push_back(fit);
   }
