@@ -327,6 +327,59 @@ Slab rows_of(const Slab& q, const std::vector<int>& rows) {
   return out;
 }
 
+// ---- the crotch crease ------------------------------------------------------------
+
+// The height of the crotch crease from the mid-sagittal points near it, in bins
+// by front-back position, back to front (the heights of each bin's points; a bin
+// whose top reaches `wall_top` holds a wall of the trunk running through the
+// whole window).
+//
+// The crease is level: the seam where the legs meet runs straight from the
+// crotch's front to its back. So the tops of the bins along it pile up at its
+// height, while the tops of the sloping walls (the lower abdomen, the gluteal
+// cleft) spread over the heights they rise through, and the bins in the middle
+// where the scanner saw only the thighs' inner sides beside the plane (the
+// crease hidden between them) lie scattered below it. The crease is the median
+// of the lowest of the densest 3 mm bands of tops, when six bins or more make
+// it. Otherwise the crease was seen near its ends only, where the walls come
+// down to it: the lowest top of the bins reached from the front-most and the
+// back-most bin over gaps of at most two empty bins (a bin alone in the middle
+// holds a thigh's inner side, below the crease).
+double crease_level(std::vector<std::vector<double>>& bins, double wall_top) {
+  const int n = int(bins.size());
+  std::vector<double> top(n, kNaN), tops;
+  for (int b = 0; b < n; ++b) {
+    auto& z = bins[b];
+    if (z.empty()) continue;
+    std::sort(z.rbegin(), z.rend());
+    // The second highest of three or more: range noise lifts the very highest.
+    top[b] = z.size() >= 3 ? z[1] : z[0];
+    if (z.front() < wall_top) tops.push_back(top[b]);
+  }
+  std::sort(tops.begin(), tops.end());
+  constexpr double kBand = 3;
+  std::size_t best_from = 0, best_count = 0;
+  for (std::size_t a = 0, b = 0; a < tops.size(); ++a) {
+    while (b < tops.size() && tops[b] <= tops[a] + kBand) ++b;
+    if (b - a > best_count) best_count = b - a, best_from = a;
+  }
+  if (best_count >= 6) return tops[best_from + best_count / 2];
+  double lowest = kNaN;
+  for (const int dir : {+1, -1}) {
+    int b = dir > 0 ? 0 : n - 1;
+    while (b >= 0 && b < n && !std::isfinite(top[b])) b += dir;
+    for (int gap = 0; b >= 0 && b < n && gap <= 2; b += dir) {
+      if (!std::isfinite(top[b])) {
+        ++gap;
+        continue;
+      }
+      gap = 0;
+      if (!(top[b] >= lowest)) lowest = top[b];
+    }
+  }
+  return lowest;
+}
+
 // ---- the detector ---------------------------------------------------------------
 
 struct ArmAxis {
@@ -518,7 +571,8 @@ void Detector::run() {
     // The legs' inner sides meet the torso in a crease that the section above
     // cannot tell from their walls: along the crease, the highest mid-sagittal
     // point at each front-back position is the crease itself (the trunk above it
-    // is hollow); the crotch is the lowest of them.
+    // is hollow), or a point of the thighs' inner sides below it where the
+    // crease between them is hidden.
     {
       const double w0 = lowest - 10, bin = 6;
       const double w1 = bottom_unseen ? std::max(lowest + 0.06 * H, lowest_seen + 0.02 * H) : lowest + 0.06 * H;
@@ -529,13 +583,8 @@ void Detector::run() {
         const int b = int(std::floor((P(i, 0) - x_pelvis + 0.12 * H) / bin));
         if (b >= 0 && b < nb) zb[b].push_back(P(i, 2));
       });
-      double crease = 1e18;
-      for (auto& z : zb) {
-        if (z.size() < 3) continue;
-        std::sort(z.rbegin(), z.rend());
-        crease = std::min(crease, z[1]);
-      }
-      if (crease < 1e17 && crease > lowest) lowest = crease;
+      const double crease = crease_level(zb, w1 - 5);
+      if (std::isfinite(crease) && crease > lowest) lowest = crease;
     }
     zc = lowest;
     V["crotch_height"] = zc;
