@@ -503,6 +503,12 @@ void Detector::run() {
                          c[4] * x0.y() * x0.y() + c[5] * x0.x() * x0.y();
         if (x0.norm() < 60 && z >= C.top() - 5 && z <= C.top() + 15) H = z;
       }
+      // A pointed crown (the synthetic head's cap is a low cone) is rounded off
+      // by the quadric below the points the scanner saw on it: the crown is
+      // never below the third highest of them (the very highest may be noise).
+      std::nth_element(top.begin(), top.begin() + 2, top.end(),
+                       [](const Vec3& a, const Vec3& b) { return a.z() > b.z(); });
+      H = std::max(H, top[2].z());
     }
     V["stature"] = H;
     landmark("vertex", H, false, "apex of the crown's fitted quadric");
