@@ -1032,24 +1032,32 @@ void Detector::run() {
     const Plane pl = plane_with(nb_c, nb_n, d);
     // Within 1.5 half-depths of the centre: not the shoulders beside the neck.
     Contour c = contour_of(slab(C, pl, 2.0, std::min(0.065 * H, 0.75 * d.norm())));
-    if (!c.ok) throw InvalidInputError("no neck found above the shoulders");
-    V["neck_base_girth"] = c.girth();
-    neck_half = 0.5 * c.extent_v();
+    // A hole in the scan over the neck (a patch the scanner missed; the
+    // robustness sweeps cut up to a tenth of the surface away) may leave too
+    // little of a section for a contour: that girth is then synthesis's prior,
+    // flagged (a head above the neck is still required below).
+    if (c.ok) {
+      V["neck_base_girth"] = c.girth();
+      neck_half = 0.5 * c.extent_v();
+    }
     const double hs = H / 1700.0;
     const Plane pm = plane_with(nb_c + 32 * hs * nb_n + 6 * hs * Vec3::UnitX(), nb_n, d);
     Contour m = contour_of(slab(C, pm, 2.0, std::min(0.05 * H, 0.7 * d.norm())));
-    if (!m.ok) throw InvalidInputError("no neck found above the shoulders");
-    // The girth square to the neck's axis, which the plane of the neck points
-    // only approximates: the least over tilts of up to 12 degrees about the
-    // lateral axis (an oblique cut is longer).
-    double neck_g = m.girth();
-    for (double tilt : {-12.0, -6.0, 6.0, 12.0}) {
-      const Eigen::AngleAxisd turn(tilt * kPi / 180, Vec3::UnitY());
-      const Plane pt = plane_with(pm.c, turn * nb_n, turn * d);
-      const Contour mt = contour_of(slab(C, pt, 2.0, std::min(0.05 * H, 0.7 * d.norm())));
-      if (mt.ok && mt.polar.holes <= m.polar.holes + mt.polar.bins() / 8) neck_g = std::min(neck_g, mt.girth());
+    if (!c.ok || !m.ok)
+      landmark("neck", z_su, true, "§8 default: a hole over the neck; synthesis's prior for its girth");
+    if (m.ok) {
+      // The girth square to the neck's axis, which the plane of the neck points
+      // only approximates: the least over tilts of up to 12 degrees about the
+      // lateral axis (an oblique cut is longer).
+      double neck_g = m.girth();
+      for (double tilt : {-12.0, -6.0, 6.0, 12.0}) {
+        const Eigen::AngleAxisd turn(tilt * kPi / 180, Vec3::UnitY());
+        const Plane pt = plane_with(pm.c, turn * nb_n, turn * d);
+        const Contour mt = contour_of(slab(C, pt, 2.0, std::min(0.05 * H, 0.7 * d.norm())));
+        if (mt.ok && mt.polar.holes <= m.polar.holes + mt.polar.bins() / 8) neck_g = std::min(neck_g, mt.girth());
+      }
+      V["neck_girth"] = neck_g;
     }
-    V["neck_girth"] = neck_g;
   }
   // Head: its largest horizontal girth (the brow ring).
   {
