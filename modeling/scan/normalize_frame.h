@@ -55,9 +55,12 @@ struct NormalizeOptions {
   /// for the end that splits into two parts (the feet).
   double min_end_score = 0.25;
   /// The soles: this low quantile of the body's heights (after rejecting stray
-  /// points and noise clusters coarsely), about the 20th lowest of 400,000
-  /// points; the crown is the same quantile from the top.
-  double sole_quantile = 5e-5;
+  /// points and noise clusters coarsely), about the 4th lowest of 400,000
+  /// points; the crown is the same quantile from the top. The scanner sees the
+  /// soles only at their rim, thinly: where a foot meets the floor at a point
+  /// (the heel of a synthetic body) the 20th lowest lay 2-7 mm above it, and
+  /// every height with it.
+  double sole_quantile = 1e-5;
   /// Refuse clouds with fewer points.
   std::size_t min_points = 20'000;
 };

@@ -51,8 +51,12 @@ TEST(NormalizeFrame, keeps_our_own_scans_in_mm_z_up) {
   EXPECT_TRUE(r.axis_detected && r.sign_detected && r.unit_detected);
   EXPECT_DOUBLE_EQ(r.scale, 1);
   EXPECT_TRUE(r.rotation.isIdentity(1e-15));
-  // The soles were at z = 0 already; the lowest seen points lie a little above.
-  EXPECT_NEAR(r.offset.z(), 0, 5);
+  // The soles were at z = 0 already; the lowest seen points lie a little above
+  // (the synthetic foot meets the floor at its heel's lowest vertex only). Every
+  // height of the pipeline carries this offset: it was -2.8 to -6.7 mm with the
+  // 20th lowest point as the sole, -1 to -2.6 mm with the 4th.
+  EXPECT_LT(r.offset.z(), 0.5);
+  EXPECT_GT(r.offset.z(), -3.0);
   EXPECT_EQ(r.points.rows(), scan.points.rows());
   for (const Eigen::Index i : {Eigen::Index{0}, scan.points.rows() / 3, scan.points.rows() - 1})
     EXPECT_LT((r.points.row(i) - scan.points.row(i) - r.offset.transpose()).norm(), 1e-9);
