@@ -29,6 +29,11 @@
 //                          [--sweep-bodies 3] [--timing-scans 3] [--timing-runs 5] [--open3d]
 //                          [--open3d-runs 3] [--python /usr/bin/python3]
 //                          [--skip-accuracy] [--skip-makehuman] [--skip-timing]
+//                          [--per-body stature,crotch_height,...]
+//
+// --per-body lists, for the accuracy bodies, each named measurement's truth, the
+// pipeline's error and (for a level the cloud detector reports as a landmark)
+// the cloud's own error, body by body: the errors behind a mean.
 //
 // Results go to stdout as tables and to OUT/bench_scan.json; the timing scans are
 // OUT/timing_scan_400k_N.ply.
@@ -93,6 +98,7 @@ struct Args {
   std::string python = "/usr/bin/python3";  // Debian's, where python3-open3d installs
   bool accuracy = true, makehuman = true, timing = true;
   fs::path makehuman_dir = fs::path(SARTOR_SHARED_DATA) / "makehuman";
+  std::vector<std::string> per_body;  // (a) measurements listed body by body
 };
 
 const std::vector<std::string> kSweeps{"yaw", "abduction", "stature", "build", "noise", "strays", "holes"};
@@ -125,6 +131,13 @@ Args parse_args(int argc, char** argv) {
     else if (k == "--skip-accuracy") a.accuracy = false;
     else if (k == "--skip-makehuman") a.makehuman = false;
     else if (k == "--skip-timing") a.timing = false;
+    else if (k == "--per-body") {
+      std::stringstream list(value());
+      for (std::string s; std::getline(list, s, ',');) {
+        if (builtin_catalogue().find(s) < 0) usage("unknown measurement '" + s + "'");
+        a.per_body.push_back(s);
+      }
+    }
     else if (k == "--sweeps") {
       std::stringstream list(value());
       for (std::string s; std::getline(list, s, ',');) {
@@ -263,6 +276,7 @@ struct Outcome {
   double seconds = 0;         // process_scan's wall time
   double missed_area = 0;     // scanner's missed share of the surface
   double holes_cut = 0;       // share of body points cut away
+  std::vector<LandmarkReport> landmarks;  // what the cloud detector found
 };
 
 // Removes round patches of the scan (radius 80 mm about random vertices of the
@@ -317,6 +331,7 @@ Outcome run_case(const Case& c) {
     try {
       const ScanResult r = process_scan(scan.points, {}, c.body->id);
       o.seconds = seconds_since(t0);
+      o.landmarks = r.report.landmarks;
       for (std::size_t k = 0; k < cat.size(); ++k) {
         const double m = k < r.measured.values.values.size() ? r.measured.values.values[k] : NAN;
         const double t = c.body->truth.values[k];
@@ -401,20 +416,66 @@ std::vector<Person> draw_people(int count, std::uint64_t seed, const std::string
 
 // ---- (a) accuracy on synthetic people -----------------------------------------------------
 
+// The cloud detector's own value of a level, from its landmarks (NaN when it
+// reports none): the model's value is synthesis and the section fit on top of it.
+double cloud_level(const std::vector<LandmarkReport>& lms, const std::string& measurement) {
+  static const std::map<std::string, std::vector<std::string>> kLandmarks = {
+      {"stature", {"vertex"}},         {"crotch_height", {"crotch"}},
+      {"hip_height", {"hip"}},         {"waist_height", {"waist"}},
+      {"omphalion_height", {"omphalion"}}, {"bust_height", {"bust"}},
+      {"knee_height", {"knee"}},       {"axilla_height", {"armpit_left", "armpit_right"}},
+      {"front_neck_height", {"suprasternale"}}, {"cervicale_height", {"cervicale"}},
+      {"acromion_height", {"acromion_left", "acromion_right"}}};
+  const auto it = kLandmarks.find(measurement);
+  if (it == kLandmarks.end()) return NAN;
+  double sum = 0;
+  int n = 0;
+  for (const std::string& name : it->second)
+    for (const LandmarkReport& l : lms)
+      if (l.name == name) sum += l.value_mm, ++n;
+  return n == int(it->second.size()) ? sum / n : NAN;
+}
+
+// --per-body: each body's truth, model error and cloud error of the named measurements.
+void print_per_body(const Args& args, const std::vector<Person>& people, const std::vector<Outcome>& outs,
+                    const std::vector<Measurements>& truths) {
+  const Catalogue& cat = builtin_catalogue();
+  fmt::print("\nper body: truth / error of the model / error of the cloud's level (mm)\n{:<20} {:>5}", "body", "BMI");
+  for (const std::string& n : args.per_body) fmt::print(" {:>26}", n);
+  fmt::print("\n");
+  for (std::size_t i = 0; i < outs.size(); ++i) {
+    const Person& p = people[i];
+    const double h = p.values.at("stature") / 1000.0;
+    fmt::print("{:<20} {:>5.1f}", p.id, p.values.at("weightkg") / (h * h));
+    for (const std::string& n : args.per_body) {
+      const std::size_t k = std::size_t(cat.index(n));
+      const double t = k < truths[i].values.size() ? truths[i].values[k] : NAN;
+      const double c = cloud_level(outs[i].landmarks, n) - t;
+      fmt::print(" {:>26}", outs[i].ok ? fmt::format("{:.0f} {:+.1f} {}", t, outs[i].errors[k],
+                                                     std::isfinite(c) ? fmt::format("{:+.1f}", c) : "-")
+                                       : "failed");
+    }
+    fmt::print("\n");
+  }
+}
+
 json accuracy(const Args& args) {
   const Catalogue& cat = builtin_catalogue();
   fmt::print("\n== (a) accuracy: {} synthetic bodies, scanner defaults (~400,000 points) ==\n", args.bodies);
   const auto t0 = std::chrono::steady_clock::now();
   const std::vector<Person> people = draw_people(args.bodies, args.seed, "bench");
   std::vector<Outcome> outs(people.size());
+  std::vector<Measurements> truths(people.size());
   parallel_for(people.size(), args.jobs, "accuracy", [&](std::size_t i) {
     const Body body = make_body(people[i], 15 + 30 * uniform01(derive(args.seed, i, 3)));
+    truths[i] = body.truth;
     outs[i] = run_case({.condition = "default", .body = &body, .scan = {}, .scan_seed = derive(args.seed, i, 4)});
   });
   int ok = 0;
   for (const Outcome& o : outs) ok += o.ok;
   fmt::print("{} of {} bodies measured ({:.0f} s)\n", ok, outs.size(), seconds_since(t0));
   print_failures(outs);
+  if (!args.per_body.empty()) print_per_body(args, people, outs, truths);
 
   json per = json::object();
   int judged = 0, inside = 0, mae_inside = 0;
@@ -790,8 +851,8 @@ void sweeps(const Args& args, json& doc) {
   fmt::print("{} scans in {:.0f} s\n", all.size(), seconds_since(t0));
 
   json jd = json::array();
-  fmt::print("{:<34} {:>5} {:>7} {:>7} {:>6} {:>30}  {}\n", "condition", "ok", "inside", "missed", "cut",
-             "worst error (mm)", "first failure");
+  fmt::print("{:<34} {:>5} {:>7} {:>7} {:>6} {:>30} {:>24}  {}\n", "condition", "ok", "inside", "missed", "cut",
+             "worst error (mm)", "worst key error (mm)", "first failure");
   std::size_t at = 0;
   std::string group;
   for (const Condition& c : conds) {
@@ -801,6 +862,12 @@ void sweeps(const Args& args, json& doc) {
     int ok = 0, judged = 0, within = 0;
     double worst = 0, worst_excess = -INFINITY, missed = 0, cut = 0;
     std::string worst_name;
+    // The largest error among the key heights and girths (the worst overall is
+    // mostly a surface length that synthesis takes from its priors).
+    static const std::vector<std::string> kKey{"stature",    "crotch_height", "axilla_height", "hip_height",
+                                               "bust_girth", "waist_girth",   "hip_girth",     "thigh_girth"};
+    double key_worst = 0;
+    std::string key_name;
     for (const Outcome& o : mine) {
       missed += o.missed_area / double(mine.size());
       cut += o.holes_cut / double(mine.size());
@@ -814,10 +881,15 @@ void sweeps(const Args& args, json& doc) {
         // The worst relative to its allowance.
         if (std::abs(e) - allow > worst_excess) worst_excess = std::abs(e) - allow, worst = e, worst_name = cat.measurements[m].name;
       }
+      for (const std::string& name : kKey) {
+        const double e = o.errors[std::size_t(cat.index(name))];
+        if (std::isfinite(e) && std::abs(e) > std::abs(key_worst)) key_worst = e, key_name = name;
+      }
     }
     const auto reasons = failure_reasons(mine);
-    fmt::print("{:<34} {:>2}/{:<2} {:>7} {:>6.1f}% {:>5.1f}% {:>30}  {}\n", c.name, ok, mine.size(),
+    fmt::print("{:<34} {:>2}/{:<2} {:>7} {:>6.1f}% {:>5.1f}% {:>30} {:>24}  {}\n", c.name, ok, mine.size(),
                judged ? fmt::format("{:.0f}%", 100.0 * within / judged) : "-", 100 * missed, 100 * cut, worst_name.empty() ? "-" : fmt::format("{} {:+.1f}", worst_name, worst),
+               key_name.empty() ? "-" : fmt::format("{} {:+.1f}", key_name, key_worst),
                reasons.empty() ? "" : fmt::format("{}x {}", reasons[0].second, reasons[0].first.substr(0, 90)));
     jd.push_back({{"group", c.group},
                   {"condition", c.name},
@@ -827,10 +899,12 @@ void sweeps(const Args& args, json& doc) {
                   {"missed_area_fraction", missed},
                   {"holes_cut_fraction", cut},
                   {"worst", worst_name.empty() ? json(nullptr) : json({{"measurement", worst_name}, {"error_mm", worst}})},
+                  {"worst_key", key_name.empty() ? json(nullptr) : json({{"measurement", key_name}, {"error_mm", key_worst}})},
                   {"failures", failures_json(mine)}});
   }
   fmt::print("(inside: share of a condition's measurements within their ISO 20685-1 allowance; missed: "
-             "surface the scanner missed; cut: body points cut away in holes; worst: largest error beyond its allowance)\n");
+             "surface the scanner missed; cut: body points cut away in holes; worst: largest error beyond its allowance; worst key: largest "
+             "error of stature, crotch, axilla and hip height, bust, waist, hip and thigh girth)\n");
   doc["sweeps"] = jd;
 }
 
