@@ -344,7 +344,7 @@ Slab rows_of(const Slab& q, const std::vector<int>& rows) {
 // it. Otherwise the crease was seen near its ends only, where the walls come
 // down to it: the lowest top of the bins reached from the front-most and the
 // back-most bin over gaps of at most two empty bins (a bin alone in the middle
-// holds a thigh's inner side, below the crease).
+// holds a thigh's inner side, below the crease), the higher of the two.
 double crease_level(std::vector<std::vector<double>>& bins, double wall_top) {
   const int n = int(bins.size());
   std::vector<double> top(n, kNaN), tops;
@@ -364,10 +364,11 @@ double crease_level(std::vector<std::vector<double>>& bins, double wall_top) {
     if (b - a > best_count) best_count = b - a, best_from = a;
   }
   if (best_count >= 6) return tops[best_from + best_count / 2];
-  double lowest = kNaN;
+  double crease = kNaN;
   for (const int dir : {+1, -1}) {
     int b = dir > 0 ? 0 : n - 1;
     while (b >= 0 && b < n && !std::isfinite(top[b])) b += dir;
+    double lowest = kNaN;
     for (int gap = 0; b >= 0 && b < n && gap <= 2; b += dir) {
       if (!std::isfinite(top[b])) {
         ++gap;
@@ -376,8 +377,11 @@ double crease_level(std::vector<std::vector<double>>& bins, double wall_top) {
       gap = 0;
       if (!(top[b] >= lowest)) lowest = top[b];
     }
+    // One wall's run may carry on into the thighs' inner sides below the
+    // crease: the higher of the two ends.
+    if (std::isfinite(lowest) && !(lowest <= crease)) crease = lowest;
   }
-  return lowest;
+  return crease;
 }
 
 // ---- the detector ---------------------------------------------------------------
