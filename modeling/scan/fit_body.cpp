@@ -505,7 +505,9 @@ void Detector::run() {
         const Vec2 x0 = Q.ldlt().solve(-Vec2(c[1], c[2]));
         const double z = c[0] + c[1] * x0.x() + c[2] * x0.y() + c[3] * x0.x() * x0.x() +
                          c[4] * x0.y() * x0.y() + c[5] * x0.x() * x0.y();
-        if (x0.norm() < 60 && z >= C.top() - 5 && z <= C.top() + 15) H = z;
+        // Up to 30 mm over the highest point: a tall person's crown is above
+        // the top cameras, which see the head's sides but not its top.
+        if (x0.norm() < 60 && z >= C.top() - 5 && z <= C.top() + 30) H = z;
       }
       // A pointed crown (the synthetic head's cap is a low cone) is rounded off
       // by the quadric below the points the scanner saw on it: the crown is
