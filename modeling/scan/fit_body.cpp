@@ -1373,6 +1373,21 @@ void fit_section(Section& s, const std::vector<double>& angles, const std::vecto
   fit.max_mm = mx;
 }
 
+// Synthesis places the natural waist section where the ANSUR proxies it is given
+// put it (the tenth rib and iliac crest heights, here both the cloud's waist
+// level) before it sets the soles on the floor, and no control of a measured
+// height carries it back: it came out 2-10 mm above the cloud's waist, which the
+// model's smallest girth then followed. It is moved to the cloud's level, kept
+// between its neighbours.
+void place_waist_section(FeatureModel& model, const Topology& topo, const CloudMeasures& m) {
+  const auto it = m.ansur.find("tenthribheight");
+  if (it == m.ansur.end() || !std::isfinite(it->second)) return;
+  const double below = model.sections[topo.section("omphalion")].centre.z();
+  const double above = model.sections[topo.section("underbust")].centre.z();
+  if (!(above - below > 30)) return;
+  model.sections[topo.section("waist")].centre.z() = std::clamp(it->second, below + 15, above - 15);
+}
+
 }  // namespace
 
 FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
@@ -1387,9 +1402,10 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
   SynthesisResult r = synthesize_body(p, opts);
   FeatureModel model = r.model;
   if (fits) fits->clear();
+  const Topology& topo = builtin_topology();
+  place_waist_section(model, topo, m);
 
   // Each well-observed section fitted to the scan's contour in its own plane.
-  const Topology& topo = builtin_topology();
   Cloud cloud(points);
   CloudMeasures scratch;
   Detector d{cloud, scratch, m.values.at("stature"), {}};
