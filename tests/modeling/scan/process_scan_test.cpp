@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <random>
 #include <string>
@@ -122,6 +123,111 @@ TEST(ProcessScan, bodies_once_refused_by_populate_are_measured) {
     EXPECT_NEAR(m["cervicale_height"], t["cervicale_height"], 40) << name;
     EXPECT_NEAR(m["front_neck_height"], t["front_neck_height"], 20) << name;
   }
+}
+
+// A cheap subset of bench_scan's robustness sweeps (README, "robustness"): one
+// person at each sweep's far end (yaw, arms close and wide, the shortest and the
+// tallest stature, the slimmest woman and the heaviest man of 200, 2 mm range
+// noise, 1% stray points). None may be refused, and the heights and girths stay
+// within bounds a little wider than the worst of these cases gave. The girths
+// of three cases are known to be far off (README, known gaps of "Scan to feature
+// model"): there only the heights are held.
+struct SweepCase {
+  std::string name;
+  Person person;
+  double abduction = 30;
+  ScanSimOptions scan;
+  bool girths_known_off = false;
+};
+
+// Bounds on |scan - truth| (mm).
+constexpr double kStatureBound = 8, kCrotchBound = 12, kAxillaBound = 15, kBustBound = 30, kHipBound = 25;
+
+// The person scaled as a whole to `stature` (the proportions kept).
+Person scaled_to(Person p, double stature) {
+  const double f = stature / p.values.at("stature");
+  for (auto& [name, value] : p.values)
+    if (name != "age") value *= name == "weightkg" ? f * f * f : f;
+  return p;
+}
+
+double bmi(const Person& p) {
+  const double h = p.values.at("stature") / 1000;
+  return p.values.at("weightkg") / (h * h);
+}
+
+TEST(ProcessScan, robustness_sweeps_far_ends) {
+  const auto women = sample_people(builtin_population(), Sex::female, 200, 31);
+  const auto men = sample_people(builtin_population(), Sex::male, 200, 32);
+  auto by_bmi = [](const Person& a, const Person& b) { return bmi(a) < bmi(b); };
+  const Person& woman = women[0];
+  const Person& man = men[0];
+  const std::vector<SweepCase> cases = {
+      {"yaw 130 deg", woman, 30, {.random_pose = false, .yaw_deg = 130}},
+      {"yaw 280 deg", man, 30, {.random_pose = false, .yaw_deg = 280}},
+      {"arms 15 deg", woman, 15, {}},
+      {"arms 50 deg", man, 50, {}},
+      {"stature 1.45 m", scaled_to(woman, 1450), 30, {}},
+      {"stature 2.05 m", scaled_to(man, 2050), 30, {}, true},
+      {"slimmest woman", *std::min_element(women.begin(), women.end(), by_bmi), 30, {}, true},
+      {"heaviest man", *std::max_element(men.begin(), men.end(), by_bmi), 30, {}, true},
+      {"range noise 2 mm", woman, 30, {.range_noise_mm = 2.0}},
+      {"strays 1%", man, 30, {.stray_fraction = 0.01}},
+  };
+  std::uint64_t seed = 40;
+  for (const SweepCase& c : cases) {
+    SCOPED_TRACE(c.name);
+    const SynthesisResult truth = synthesize_body(c.person, {.arm_abduction_deg = c.abduction});
+    const ScanSimResult scan = simulate_scan(build_mesh(truth.model), c.scan, ++seed);
+    ScanResult r;
+    ASSERT_NO_THROW(r = process_scan(scan.points, {}, c.name));
+    const auto& t = truth.measured.values;
+    const auto& m = r.measured.values;
+    std::printf("%-18s stature %+6.1f crotch %+6.1f axilla %+6.1f bust %+7.1f hip %+7.1f\n", c.name.c_str(),
+                m["stature"] - t["stature"], m["crotch_height"] - t["crotch_height"],
+                m["axilla_height"] - t["axilla_height"], m["bust_girth"] - t["bust_girth"],
+                m["hip_girth"] - t["hip_girth"]);
+    EXPECT_NEAR(m["stature"], t["stature"], kStatureBound);
+    EXPECT_NEAR(m["crotch_height"], t["crotch_height"], kCrotchBound);
+    EXPECT_NEAR(m["axilla_height"], t["axilla_height"], kAxillaBound);
+    if (c.girths_known_off) continue;
+    EXPECT_NEAR(m["bust_girth"], t["bust_girth"], kBustBound);
+    EXPECT_NEAR(m["hip_girth"], t["hip_girth"], kHipBound);
+  }
+}
+
+// Removes the points within 80 mm of random body vertices until `fraction` of the
+// points are gone (the scan unposed: random_pose off, yaw 0).
+Points cut_holes(const Points& pts, const TriMesh& mesh, double fraction, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_int_distribution<Eigen::Index> pick(0, mesh.vertices.rows() - 1);
+  std::vector<char> gone(std::size_t(pts.rows()), 0);
+  Eigen::Index removed = 0;
+  while (double(removed) < fraction * double(pts.rows())) {
+    const Vec3 c = mesh.vertices.row(pick(rng)).transpose();
+    for (Eigen::Index i = 0; i < pts.rows(); ++i)
+      if (!gone[std::size_t(i)] && (pts.row(i).transpose() - c).squaredNorm() < 80.0 * 80.0)
+        gone[std::size_t(i)] = 1, ++removed;
+  }
+  Points kept(pts.rows() - removed, 3);
+  for (Eigen::Index i = 0, at = 0; i < pts.rows(); ++i)
+    if (!gone[std::size_t(i)]) kept.row(at++) = pts.row(i);
+  return kept;
+}
+
+// Known failure (README, known gaps of "Scan to feature model"): a tenth of this
+// woman's scan cut away in round patches takes most of one foot, and
+// normalize_frame can no longer tell the head end from the feet end by their
+// footprints, so the scan is refused. Run with --gtest_also_run_disabled_tests.
+TEST(ProcessScan, DISABLED_holes_of_a_tenth_of_the_surface_over_a_foot) {
+  const Person woman = sample_people(builtin_population(), Sex::female, 1, 31)[0];
+  const SynthesisResult truth = synthesize_body(woman, {.arm_abduction_deg = 30});
+  const TriMesh mesh = build_mesh(truth.model);
+  const ScanSimResult scan = simulate_scan(mesh, {.random_pose = false}, 51);
+  ScanResult r;
+  ASSERT_NO_THROW(r = process_scan(cut_holes(scan.points, mesh, 0.10, 51), {}, "holes"));
+  EXPECT_NEAR(r.measured.values["stature"], truth.measured.values["stature"], kStatureBound);
+  EXPECT_NEAR(r.measured.values["crotch_height"], truth.measured.values["crotch_height"], kCrotchBound);
 }
 
 TEST(ProcessScan, two_people_are_refused) {
