@@ -346,6 +346,63 @@ Slab rows_of(const Slab& q, const std::vector<int>& rows) {
   return out;
 }
 
+// ---- the crotch crease ------------------------------------------------------------
+
+// The height of the crotch crease from the mid-sagittal points near it, in bins
+// by front-back position, back to front (the heights of each bin's points; a bin
+// whose top reaches `wall_top` holds a wall of the trunk running through the
+// whole window).
+//
+// The crease is level: the seam where the legs meet runs straight from the
+// crotch's front to its back. So the tops of the bins along it pile up at its
+// height, while the tops of the sloping walls (the lower abdomen, the gluteal
+// cleft) spread over the heights they rise through, and the bins in the middle
+// where the scanner saw only the thighs' inner sides beside the plane (the
+// crease hidden between them) lie scattered below it. The crease is the median
+// of the lowest of the densest 3 mm bands of tops, when six bins or more make
+// it. Otherwise the crease was seen near its ends only, where the walls come
+// down to it: the lowest top of the bins reached from the front-most and the
+// back-most bin over gaps of at most two empty bins (a bin alone in the middle
+// holds a thigh's inner side, below the crease), the higher of the two.
+double crease_level(std::vector<std::vector<double>>& bins, double wall_top) {
+  const int n = int(bins.size());
+  std::vector<double> top(n, kNaN), tops;
+  for (int b = 0; b < n; ++b) {
+    auto& z = bins[b];
+    if (z.empty()) continue;
+    std::sort(z.rbegin(), z.rend());
+    // The second highest of three or more: range noise lifts the very highest.
+    top[b] = z.size() >= 3 ? z[1] : z[0];
+    if (z.front() < wall_top) tops.push_back(top[b]);
+  }
+  std::sort(tops.begin(), tops.end());
+  constexpr double kBand = 3;
+  std::size_t best_from = 0, best_count = 0;
+  for (std::size_t a = 0, b = 0; a < tops.size(); ++a) {
+    while (b < tops.size() && tops[b] <= tops[a] + kBand) ++b;
+    if (b - a > best_count) best_count = b - a, best_from = a;
+  }
+  if (best_count >= 6) return tops[best_from + best_count / 2];
+  double crease = kNaN;
+  for (const int dir : {+1, -1}) {
+    int b = dir > 0 ? 0 : n - 1;
+    while (b >= 0 && b < n && !std::isfinite(top[b])) b += dir;
+    double lowest = kNaN;
+    for (int gap = 0; b >= 0 && b < n && gap <= 2; b += dir) {
+      if (!std::isfinite(top[b])) {
+        ++gap;
+        continue;
+      }
+      gap = 0;
+      if (!(top[b] >= lowest)) lowest = top[b];
+    }
+    // One wall's run may carry on into the thighs' inner sides below the
+    // crease: the higher of the two ends.
+    if (std::isfinite(lowest) && !(lowest <= crease)) crease = lowest;
+  }
+  return crease;
+}
+
 // ---- the detector ---------------------------------------------------------------
 
 // The gap between a hanging arm and the torso closes upwards as a wedge whose
@@ -488,8 +545,16 @@ void Detector::run() {
         const Vec2 x0 = Q.ldlt().solve(-Vec2(c[1], c[2]));
         const double z = c[0] + c[1] * x0.x() + c[2] * x0.y() + c[3] * x0.x() * x0.x() +
                          c[4] * x0.y() * x0.y() + c[5] * x0.x() * x0.y();
-        if (x0.norm() < 60 && z >= C.top() - 5 && z <= C.top() + 15) H = z;
+        // Up to 30 mm over the highest point: a tall person's crown is above
+        // the top cameras, which see the head's sides but not its top.
+        if (x0.norm() < 60 && z >= C.top() - 5 && z <= C.top() + 30) H = z;
       }
+      // A pointed crown (the synthetic head's cap is a low cone) is rounded off
+      // by the quadric below the points the scanner saw on it: the crown is
+      // never below the third highest of them (the very highest may be noise).
+      std::nth_element(top.begin(), top.begin() + 2, top.end(),
+                       [](const Vec3& a, const Vec3& b) { return a.z() > b.z(); });
+      H = std::max(H, top[2].z());
     }
     V["stature"] = H;
     landmark("vertex", H, false, "apex of the crown's fitted quadric");
@@ -558,7 +623,8 @@ void Detector::run() {
     // The legs' inner sides meet the torso in a crease that the section above
     // cannot tell from their walls: along the crease, the highest mid-sagittal
     // point at each front-back position is the crease itself (the trunk above it
-    // is hollow); the crotch is the lowest of them.
+    // is hollow), or a point of the thighs' inner sides below it where the
+    // crease between them is hidden.
     {
       const double w0 = lowest - 10, bin = 6;
       const double w1 = bottom_unseen ? std::max(lowest + 0.06 * H, lowest_seen + 0.02 * H) : lowest + 0.06 * H;
@@ -569,13 +635,8 @@ void Detector::run() {
         const int b = int(std::floor((P(i, 0) - x_pelvis + 0.12 * H) / bin));
         if (b >= 0 && b < nb) zb[b].push_back(P(i, 2));
       });
-      double crease = 1e18;
-      for (auto& z : zb) {
-        if (z.size() < 3) continue;
-        std::sort(z.rbegin(), z.rend());
-        crease = std::min(crease, z[1]);
-      }
-      if (crease < 1e17 && crease > lowest) lowest = crease;
+      const double crease = crease_level(zb, w1 - 5);
+      if (std::isfinite(crease) && crease > lowest) lowest = crease;
     }
     zc = lowest;
     V["crotch_height"] = zc;
@@ -1031,27 +1092,35 @@ void Detector::run() {
     const Plane pl = plane_with(nb_c, nb_n, d);
     // Within 1.5 half-depths of the centre: not the shoulders beside the neck.
     Contour c = neck_contour(C, pl, std::min(0.065 * H, 0.75 * d.norm()));
-    if (!c.ok) throw InvalidInputError("no neck found above the shoulders");
-    V["neck_base_girth"] = c.girth();
-    neck_half = 0.5 * c.extent_v();
+    // A hole in the scan over the neck (a patch the scanner missed; the
+    // robustness sweeps cut up to a tenth of the surface away) may leave too
+    // little of a section for a contour: that girth is then synthesis's prior,
+    // flagged (a head above the neck is still required below).
+    if (c.ok) {
+      V["neck_base_girth"] = c.girth();
+      neck_half = 0.5 * c.extent_v();
+    }
     const double hs = H / 1700.0;
     const Plane pm = plane_with(nb_c + 32 * hs * nb_n + 6 * hs * Vec3::UnitX(), nb_n, d);
     Contour m = contour_of(slab(C, pm, 2.0, std::min(0.05 * H, 0.7 * d.norm())));
-    if (!m.ok) throw InvalidInputError("no neck found above the shoulders");
-    // The girth square to the neck's axis, which the plane of the neck points
-    // only approximates: the least over tilts of up to 12 degrees about the
-    // lateral axis (an oblique cut is longer).
-    double neck_g = m.girth();
-    for (double tilt : {-12.0, -6.0, 6.0, 12.0}) {
-      const Eigen::AngleAxisd turn(tilt * kPi / 180, Vec3::UnitY());
-      const Plane pt = plane_with(pm.c, turn * nb_n, turn * d);
-      const Contour mt = contour_of(slab(C, pt, 2.0, std::min(0.05 * H, 0.7 * d.norm())));
-      if (mt.ok && mt.polar.holes <= m.polar.holes + mt.polar.bins() / 8) neck_g = std::min(neck_g, mt.girth());
+    if (!c.ok || !m.ok)
+      landmark("neck", z_su, true, "§8 default: a hole over the neck; synthesis's prior for its girth");
+    if (m.ok) {
+      // The girth square to the neck's axis, which the plane of the neck points
+      // only approximates: the least over tilts of up to 12 degrees about the
+      // lateral axis (an oblique cut is longer).
+      double neck_g = m.girth();
+      for (double tilt : {-12.0, -6.0, 6.0, 12.0}) {
+        const Eigen::AngleAxisd turn(tilt * kPi / 180, Vec3::UnitY());
+        const Plane pt = plane_with(pm.c, turn * nb_n, turn * d);
+        const Contour mt = contour_of(slab(C, pt, 2.0, std::min(0.05 * H, 0.7 * d.norm())));
+        if (mt.ok && mt.polar.holes <= m.polar.holes + mt.polar.bins() / 8) neck_g = std::min(neck_g, mt.girth());
+      }
+      V["neck_girth"] = neck_g;
+      // A neck base no larger than the mid-neck, or half as large again, is a
+      // plane through misplaced neck points: synthesis keeps its prior then.
+      neck_base_trusted = c.ok && V["neck_base_girth"] > 0.95 * neck_g && V["neck_base_girth"] < 1.45 * neck_g;
     }
-    V["neck_girth"] = neck_g;
-    // A neck base no larger than the mid-neck, or half as large again, is a
-    // plane through misplaced neck points: synthesis keeps its prior then.
-    neck_base_trusted = V["neck_base_girth"] > 0.95 * neck_g && V["neck_base_girth"] < 1.45 * neck_g;
   }
   // Head: its largest horizontal girth (the brow ring).
   {
@@ -1407,6 +1476,21 @@ double ring_girth(const Section& s, const std::vector<double>& angles) {
   return hull_perimeter(q);
 }
 
+// Synthesis places the natural waist section where the ANSUR proxies it is given
+// put it (the tenth rib and iliac crest heights, here both the cloud's waist
+// level) before it sets the soles on the floor, and no control of a measured
+// height carries it back: it came out 2-10 mm above the cloud's waist, which the
+// model's smallest girth then followed. It is moved to the cloud's level, kept
+// between its neighbours.
+void place_waist_section(FeatureModel& model, const Topology& topo, const CloudMeasures& m) {
+  const auto it = m.ansur.find("tenthribheight");
+  if (it == m.ansur.end() || !std::isfinite(it->second)) return;
+  const double below = model.sections[topo.section("omphalion")].centre.z();
+  const double above = model.sections[topo.section("underbust")].centre.z();
+  if (!(above - below > 30)) return;
+  model.sections[topo.section("waist")].centre.z() = std::clamp(it->second, below + 15, above - 15);
+}
+
 }  // namespace
 
 FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
@@ -1422,9 +1506,10 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
   SynthesisResult r = synthesize_body(p, opts);
   FeatureModel model = r.model;
   if (fits) fits->clear();
+  const Topology& topo = builtin_topology();
+  place_waist_section(model, topo, m);
 
   // Each well-observed section fitted to the scan's contour in its own plane.
-  const Topology& topo = builtin_topology();
   Cloud cloud(points);
   CloudMeasures scratch;
   Detector d{cloud, scratch, m.values.at("stature"), {}};
