@@ -1539,8 +1539,9 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
     const Plane pl = plane_with(sec.centre, sec.normal, sec.reference);
     if (part == 0) {
       // Torso: the horizontal slice without the arms, about the section's centre.
-      Contour c = d.torso_slice(sec.centre.z());
-      if (name == "armpit") c = armpit_slice(d, sec.centre.z(), model.sections[topo.section("bust")].centre.z());
+      const Contour c = name == "armpit"
+                            ? armpit_slice(d, sec.centre.z(), model.sections[topo.section("bust")].centre.z())
+                            : d.torso_slice(sec.centre.z());
       if (!c.ok) continue;
       slice = polygon(c.polar);
       slice.col(0).array() += c.centre.x() - sec.centre.x();
