@@ -1127,33 +1127,136 @@ void append_draco(const Request& req, const draco::PointCloud& pc, const draco::
   }
 }
 
-// Draco's decoder sizes its arrays from the point count in the header before it
-// reads any point, so a 54-byte file claiming two billion points made it
-// allocate 8.5 GB (found by fuzz_xyz and fuzz_drc). For point clouds the count
-// is the int32 right after the 11-byte header; check it against max_points and
-// the file's size (no encoding packs 64 points a byte).
-void check_draco_point_cloud_header(const Request& req, std::string_view data) {
-  constexpr std::size_t kHeader = 11;  // "DRACO", version, type, method, flags
-  if (data.size() < kHeader + 4 || data[7] != 0) return;  // not a point cloud
-  const auto flags = static_cast<std::uint16_t>(static_cast<unsigned char>(data[9]) |
-                                                (static_cast<unsigned char>(data[10]) << 8));
-  // With metadata the count sits after a variable-length block that Draco
-  // decodes first; until that block is parsed here too, such point clouds are
-  // refused (sartor never writes them; fuzz_xyz found the same blow-up there).
-  if (flags & 0x8000) fail(req, "Draco point clouds with metadata are not read");
-  const std::int32_t n = load<std::int32_t, std::endian::native != std::endian::little>(
-      data.data() + kHeader);
-  if (n < 0) fail(req, fmt::format("malformed Draco header: {} points", n));
-  check_point_count(req, static_cast<std::uint64_t>(n));
-  if (static_cast<std::uint64_t>(n) > 64 * static_cast<std::uint64_t>(data.size()) + 1000) {
-    fail(req, fmt::format("truncated: Draco header declares {} points but the file has {} bytes", n,
-                          data.size()));
+// Draco's decoder sizes its arrays from the counts in the stream before it reads
+// what they count: a 54-byte point cloud claiming two billion points made it
+// allocate 8.5 GB, a 121-byte Edgebreaker mesh claiming 320 million faces 3.8 GB
+// (found by fuzz_xyz and fuzz_drc). So the counts are read here first, from the
+// layout of Draco's bitstream (versions 1.0 to 2.2), and checked against
+// max_points and the bytes there are: no encoding packs 64 points or faces a
+// byte.
+class DracoHeaderReader {
+ public:
+  DracoHeaderReader(const Request& req, std::string_view data, std::string_view what)
+      : req_(req), data_(data), what_(what) {}
+
+  void check() {
+    constexpr std::size_t kHeader = 11;  // "DRACO", version, type, method, flags
+    if (data_.size() < kHeader || data_.substr(0, 5) != "DRACO") return;  // Draco says why
+    const int major = static_cast<unsigned char>(data_[5]);
+    const int minor = static_cast<unsigned char>(data_[6]);
+    version_ = (major << 8) | minor;
+    const int type = static_cast<unsigned char>(data_[7]);
+    const int method = static_cast<unsigned char>(data_[8]);
+    const auto flags = static_cast<std::uint16_t>(static_cast<unsigned char>(data_[9]) |
+                                                  (static_cast<unsigned char>(data_[10]) << 8));
+    pos_ = kHeader;
+    if (version_ >= kV1_3 && (flags & 0x8000)) skip_metadata();
+    if (type == 0) {  // point cloud, sequential or k-d tree: int32 point count
+      const auto n = static_cast<std::int32_t>(u32());
+      if (n < 0) bad(fmt::format("malformed Draco header: {} points", n));
+      check_count(static_cast<std::uint64_t>(n), "points");
+    } else if (type == 1 && method == 0) {  // sequential mesh
+      const std::uint64_t faces = version_ < kV2_2 ? u32() : varint();
+      const std::uint64_t points = version_ < kV2_2 ? u32() : varint();
+      check_count(faces, "faces");
+      check_count(points, "points");
+    } else if (type == 1 && method == 1) {  // Edgebreaker mesh
+      u8();  // the traversal decoder's type
+      if (version_ < kV2_2) check_count(version_ < kV2_0 ? u32() : varint(), "new vertices");
+      const std::uint64_t vertices = version_ < kV2_0 ? u32() : varint();
+      const std::uint64_t faces = version_ < kV2_0 ? u32() : varint();
+      check_count(faces, "faces");
+      check_count(vertices, "vertices");
+    }
   }
+
+ private:
+  [[noreturn]] void bad(std::string_view problem) const {
+    fail(req_, fmt::format("{}{}", what_, problem));
+  }
+  [[noreturn]] void truncated() const { bad("truncated Draco header"); }
+
+  void check_count(std::uint64_t n, std::string_view of) const {
+    if (of == "points") check_point_count(req_, n);
+    if (n > 64 * static_cast<std::uint64_t>(data_.size()) + 1000) {
+      bad(fmt::format("truncated: Draco header declares {} {} but there are {} bytes", n, of,
+                      data_.size()));
+    }
+  }
+
+  std::uint8_t u8() {
+    if (pos_ >= data_.size()) truncated();
+    return static_cast<std::uint8_t>(data_[pos_++]);
+  }
+  std::uint32_t u32() {
+    if (data_.size() - pos_ < 4) truncated();
+    const auto v = load<std::uint32_t, std::endian::native != std::endian::little>(data_.data() +
+                                                                                   pos_);
+    pos_ += 4;
+    return v;
+  }
+  // Draco's varint: 7 bits a byte, low groups first, at most 5 bytes for 32 bits
+  // (the bits above 32 are dropped, as Draco's decoder does).
+  std::uint32_t varint() {
+    std::uint64_t v = 0;
+    for (int i = 0; i < 5; ++i) {
+      const std::uint8_t b = u8();
+      v |= static_cast<std::uint64_t>(b & 0x7f) << (7 * i);
+      if (!(b & 0x80)) return static_cast<std::uint32_t>(v);
+    }
+    bad("malformed Draco header: a varint longer than 5 bytes");
+  }
+  void skip(std::uint64_t n) {
+    if (n > data_.size() - pos_) truncated();
+    pos_ += static_cast<std::size_t>(n);
+  }
+  void skip_entries() {
+    const std::uint32_t entries = varint();
+    if (entries > data_.size() - pos_) truncated();
+    for (std::uint32_t i = 0; i < entries; ++i) {
+      skip(u8());        // name
+      skip(varint());    // value
+    }
+  }
+  // The geometry metadata: per-attribute blocks, then the geometry's own. A block
+  // is its entries and then its named sub-blocks, depth first, so the sub-blocks
+  // of the whole tree follow one another and a count of those pending suffices.
+  void skip_metadata() {
+    const std::uint32_t attribute_blocks = varint();
+    if (attribute_blocks > data_.size() - pos_) truncated();
+    for (std::uint32_t i = 0; i <= attribute_blocks; ++i) {
+      if (i < attribute_blocks) varint();  // the attribute's unique id
+      std::uint64_t pending = 0;
+      skip_entries();
+      pending += varint();
+      while (pending > 0) {
+        if (pending > data_.size() - pos_) truncated();
+        --pending;
+        skip(u8());  // name
+        skip_entries();
+        pending += varint();
+      }
+    }
+  }
+
+  static constexpr int kV1_3 = (1 << 8) | 3;  // Draco's bitstream version 1.3
+  static constexpr int kV2_0 = 2 << 8;        // 2.0
+  static constexpr int kV2_2 = (2 << 8) | 2;  // and 2.2
+
+  const Request& req_;
+  std::string_view data_;
+  std::string_view what_;
+  std::size_t pos_ = 0;
+  int version_ = 0;
+};
+
+void check_draco_header(const Request& req, std::string_view data, std::string_view what = {}) {
+  DracoHeaderReader(req, data, what).check();
 }
 
 void read_draco(const Request& req, std::string_view data, Geometry& geom) {
   geom.format = "drc";
-  check_draco_point_cloud_header(req, data);
+  check_draco_header(req, data);
   draco::DecoderBuffer buffer;
   buffer.Init(data.data(), data.size());
   auto type = draco::Decoder::GetEncodedGeometryType(&buffer);
@@ -1383,6 +1486,7 @@ class GlbReader {
     if (!id || *id > std::numeric_limits<std::uint32_t>::max()) {
       bad("Draco extension without a POSITION attribute id");
     }
+    check_draco_header(req_, bytes, "Draco buffer: ");
     draco::DecoderBuffer buffer;
     buffer.Init(bytes.data(), bytes.size());
     draco::Decoder decoder;

@@ -2,6 +2,8 @@
 
 #include <draco/compression/config/compression_shared.h>
 #include <draco/compression/encode.h>
+#include <draco/mesh/mesh.h>
+#include <draco/metadata/geometry_metadata.h>
 #include <draco/point_cloud/point_cloud.h>
 #include <fmt/format.h>
 #include <gtest/gtest.h>
@@ -514,30 +516,113 @@ TEST(ReadScan, draco_positions_that_are_not_float_are_refused) {
   }
 }
 
-TEST(ReadScan, draco_point_cloud_header_claiming_billions_of_points_is_refused_before_decoding) {
-  // Found by fuzz_xyz (54 bytes, 2,147,205,998 points: Draco allocated 8.5 GB)
-  // and fuzz_drc (a KD-tree cloud claiming 17 million points in 281 bytes).
+TEST(ReadScan, draco_header_claiming_billions_of_points_or_faces_is_refused_before_decoding) {
+  // Found by fuzz_xyz (54 bytes, 2,147,205,998 points: Draco allocated 8.5 GB),
+  // fuzz_drc (a KD-tree cloud claiming 17 million points in 281 bytes) and, in
+  // CI, fuzz_drc again (a 121-byte Edgebreaker mesh of bitstream 1.1 claiming
+  // 320 million faces: Draco's corner table took 3.8 GB).
   const auto dir = test::scratch_dir();
   std::string header("DRACO\x02\x02\x00\x00\x00\x00", 11);  // point cloud, sequential
-  const auto with_count = [&](std::int32_t n) {
-    std::string s = header;
-    s.append(reinterpret_cast<const char*>(&n), 4);
-    return s + std::string(40, '\x01');
+  const auto int32 = [](std::int32_t n) {
+    return std::string(reinterpret_cast<const char*>(&n), 4);
   };
+  const auto with_count = [&](std::int32_t n) { return header + int32(n) + std::string(40, '\x01'); };
   write_file(dir / "billions.drc", with_count(2'147'205'998));
   EXPECT_TRUE(throws_with<InvalidInputError>([&] { read_scan(dir / "billions.drc"); },
                                              {"billions.drc", "max_points"}));
   write_file(dir / "millions.drc", with_count(17'106'755));
   EXPECT_TRUE(throws_with<IoError>([&] { read_scan(dir / "millions.drc"); },
                                    {"millions.drc", "declares 17106755 points", "55 bytes"}));
-  header[10] = '\x80';  // the metadata flag
-  write_file(dir / "metadata.drc", with_count(1000));
-  EXPECT_TRUE(throws_with<IoError>([&] { read_scan(dir / "metadata.drc"); },
-                                   {"metadata.drc", "with metadata are not read"}));
-  header[10] = '\x00';
   write_file(dir / "negative.drc", with_count(-5));
   EXPECT_TRUE(throws_with<IoError>([&] { read_scan(dir / "negative.drc"); },
                                    {"negative.drc", "-5 points"}));
+
+  // With metadata the count follows it: no attribute blocks, then the
+  // geometry's block of one entry ("abc" = 2 bytes) and one sub-block ("s",
+  // no entries, no sub-blocks).
+  header[10] = '\x80';
+  const std::string metadata("\x00\x01\x03" "abc\x02xy\x01\x01s\x00\x00", 14);
+  write_file(dir / "metadata.drc", header + metadata + int32(17'106'755) + std::string(40, '\x01'));
+  EXPECT_TRUE(throws_with<IoError>([&] { read_scan(dir / "metadata.drc"); },
+                                   {"metadata.drc", "declares 17106755 points"}));
+  write_file(dir / "metadata-cut.drc", header + metadata.substr(0, 6));
+  EXPECT_TRUE(throws_with<IoError>([&] { read_scan(dir / "metadata-cut.drc"); },
+                                   {"metadata-cut.drc", "truncated Draco header"}));
+
+  // Meshes: the CI finding (Edgebreaker, bitstream 1.1, uint32 counts), the
+  // same claim at bitstream 2.2 (varints), and a sequential mesh whose faces
+  // are few but whose points are four billion.
+  const auto uint32 = [](std::uint32_t n) {
+    return std::string(reinterpret_cast<const char*>(&n), 4);
+  };
+  const std::string eb11 = std::string("DRACO\x01\x01\x01\x01\x01\x01\x01", 12) +
+                           uint32(0x01010101) + uint32(0x13010102) + uint32(0x13131313) +
+                           std::string(97, '\x13');
+  write_file(dir / "edgebreaker-1.1.drc", eb11);
+  EXPECT_TRUE(throws_with<IoError>([&] { read_scan(dir / "edgebreaker-1.1.drc"); },
+                                   {"edgebreaker-1.1.drc", "declares 16843009 new vertices"}));
+  const std::string eb22 = std::string("DRACO\x02\x02\x01\x01\x00\x00\x02", 12) +
+                           "\x80\x80\x80\x01" /* 2^21 vertices */ +
+                           "\xff\xff\xff\x3f" /* 2^27 - 1 faces */ + std::string(60, '\x05');
+  write_file(dir / "edgebreaker-2.2.drc", eb22);
+  EXPECT_TRUE(throws_with<IoError>([&] { read_scan(dir / "edgebreaker-2.2.drc"); },
+                                   {"edgebreaker-2.2.drc", "declares 134217727 faces"}));
+  const std::string seq22 = std::string("DRACO\x02\x02\x01\x00\x00\x00", 11) + "\x01" +
+                            "\xff\xff\xff\xff\x0f" /* 2^32 - 1 points */ + std::string(60, '\x00');
+  write_file(dir / "sequential-2.2.drc", seq22);
+  EXPECT_TRUE(throws_with<InvalidInputError>([&] { read_scan(dir / "sequential-2.2.drc"); },
+                                             {"sequential-2.2.drc", "4294967295 points"}));
+}
+
+TEST(ReadScan, draco_files_with_metadata_are_read) {
+  // The counts checked before decoding sit after the metadata; reading a mesh
+  // and a point cloud that carry some proves the skip lands where Draco does.
+  const auto dir = test::scratch_dir();
+  const TriMesh m = tetrahedron();
+  draco::Mesh dm;
+  dm.set_num_points(4);
+  draco::GeometryAttribute ga;
+  ga.Init(draco::GeometryAttribute::POSITION, nullptr, 3, draco::DT_FLOAT32, false, 12, 0);
+  draco::PointAttribute* attr = dm.attribute(dm.AddAttribute(ga, true, 4));
+  for (std::uint32_t i = 0; i < 4; ++i) {
+    const float p[3] = {float(m.vertices(i, 0)), float(m.vertices(i, 1)), float(m.vertices(i, 2))};
+    attr->SetAttributeValue(draco::AttributeValueIndex(i), p);
+  }
+  for (std::uint32_t f = 0; f < 4; ++f) {
+    dm.SetFace(draco::FaceIndex(f), {draco::PointIndex(static_cast<std::uint32_t>(m.faces(f, 0))),
+                                     draco::PointIndex(static_cast<std::uint32_t>(m.faces(f, 1))),
+                                     draco::PointIndex(static_cast<std::uint32_t>(m.faces(f, 2)))});
+  }
+  auto metadata = std::make_unique<draco::GeometryMetadata>();
+  metadata->AddEntryString("scanner", std::string(200, 's'));  // a two-byte varint size
+  metadata->AddEntryInt("frames", 12);
+  auto sub = std::make_unique<draco::Metadata>();
+  sub->AddEntryDouble("temperature", 21.5);
+  metadata->AddSubMetadata("session", std::move(sub));
+  auto att_metadata = std::make_unique<draco::AttributeMetadata>();
+  att_metadata->set_att_unique_id(attr->unique_id());
+  att_metadata->AddEntryString("unit", "mm");
+  metadata->AddAttributeMetadata(std::move(att_metadata));
+  dm.AddMetadata(std::move(metadata));
+  for (const int method : {draco::MESH_SEQUENTIAL_ENCODING, draco::MESH_EDGEBREAKER_ENCODING}) {
+    SCOPED_TRACE(method);
+    draco::Encoder encoder;
+    encoder.SetEncodingMethod(method);
+    draco::EncoderBuffer buffer;
+    ASSERT_TRUE(encoder.EncodeMeshToBuffer(dm, &buffer).ok());
+    ASSERT_TRUE(buffer.data()[10] & 0x80) << "the encoder wrote no metadata";
+    write_file(dir / "meta.drc", std::string_view(buffer.data(), buffer.size()));
+    const ScanData scan = read_scan(dir / "meta.drc");
+    ASSERT_EQ(scan.points.rows(), 4);
+    EXPECT_LE((scan.points.colwise().sum() - m.vertices.colwise().sum()).cwiseAbs().maxCoeff(), 1.0);
+    EXPECT_EQ(read_mesh(dir / "meta.drc").faces.rows(), 4);
+  }
+  draco::EncoderBuffer buffer;
+  draco::Encoder encoder;
+  encoder.SetEncodingMethod(draco::POINT_CLOUD_SEQUENTIAL_ENCODING);
+  ASSERT_TRUE(encoder.EncodePointCloudToBuffer(dm, &buffer).ok());
+  write_file(dir / "meta-cloud.drc", std::string_view(buffer.data(), buffer.size()));
+  EXPECT_EQ(read_scan(dir / "meta-cloud.drc").points.rows(), 4);
 }
 
 // ---- write_points_ply ------------------------------------------------------
