@@ -22,6 +22,8 @@ namespace {
 
 constexpr double kPi = M_PI;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// The lowest crotch height taken, as a share of the height.
+constexpr double kMinCrotchShare = 0.38;
 
 // ---- the cloud, bucketed by height --------------------------------------------
 
@@ -637,6 +639,15 @@ void Detector::run() {
       });
       const double crease = crease_level(zb, w1 - 5);
       if (std::isfinite(crease) && crease > lowest) lowest = crease;
+    }
+    // No adult's crotch lies under 38% of the stature (the ANSUR II subjects:
+    // 42-54%); a lower one is a hole's filled contour sagging between the
+    // thighs, and would be measured as a body with short legs.
+    if (lowest < kMinCrotchShare * H) {
+      throw InvalidInputError(fmt::format(
+          "the crotch found at {:.0f} mm is {:.0f}% of the height, below the {:.0f}% of any adult (a hole "
+          "over the crotch?)",
+          lowest, 100 * lowest / H, 100 * kMinCrotchShare));
     }
     zc = lowest;
     V["crotch_height"] = zc;

@@ -23,6 +23,9 @@ constexpr double kVoxelsAlongExtent = 48;
 // End footprints: slabs from 2% to 6% of the height in from each end, on a grid
 // of 1/60 of the height; a part holds at least 10% of its slab's points.
 constexpr double kSlabFrom = 0.02, kSlabTo = 0.06, kFootprintCells = 60, kPartShare = 0.10;
+// Inner slabs from 18% to 22% of the height in from each end (shoulders or
+// calves) and the weight of the log of their areas' ratio in the end score.
+constexpr double kInFrom = 0.18, kInTo = 0.22, kInWeight = 1.0;
 // Estimation works on an even sample of at most this many points.
 constexpr std::size_t kSample = 100'000;
 
@@ -281,11 +284,12 @@ std::string FrameResult::brief_report() const {
   static constexpr const char* kAxis = "xyz";
   return fmt::format(
       "normalize_frame: up {}{} ({}), unit {} ({}), height {:.0f} mm; extents {:.4g} x {:.4g} x {:.4g} "
-      "(elongation {:.2f}), end score {:+.2f} (parts {}/{}, areas {:.3g}/{:.3g}); {} body points; {:.0f} ms",
+      "(elongation {:.2f}), end score {:+.2f} (parts {}/{}, areas {:.3g}/{:.3g}, a fifth in {:.3g}/{:.3g}); {} body points; {:.0f} ms",
       up_sign > 0 ? "+" : "-", kAxis[up_axis], axis_detected ? (sign_detected ? "detected" : "axis detected, sign given")
                                                               : (sign_detected ? "axis given, sign detected" : "given"),
       to_string(unit), unit_detected ? "detected" : "given", height_mm, extents[0], extents[1], extents[2],
-      elongation, end_score, end_parts[0], end_parts[1], end_areas[0], end_areas[1], body_points, 1000 * seconds);
+      elongation, end_score, end_parts[0], end_parts[1], end_areas[0], end_areas[1], inner_areas[0], inner_areas[1],
+      body_points, 1000 * seconds);
 }
 
 FrameResult normalize_frame(const Points& raw, const NormalizeOptions& opts) {
@@ -356,15 +360,23 @@ FrameResult normalize_frame(const Points& raw, const NormalizeOptions& opts) {
     res.end_parts = {low.parts, high.parts};
     res.end_areas = {low.area, high.area};
     const double ratio = (low.area > 0 && high.area > 0) ? std::log(low.area / high.area) : 0;
-    res.end_score = ratio + 0.7 * ((low.parts >= 2 ? 1 : 0) - (high.parts >= 2 ? 1 : 0));
+    // And a fifth of the height in from the head is the shoulders' span, from the
+    // feet the two calves: this tells the ends apart when a hole takes a foot
+    // away and the two footprints are of one part and alike in area.
+    const Footprint low_in = footprint(raw, sample, axis, lo[ua] + kInFrom * height_raw, lo[ua] + kInTo * height_raw, cell);
+    const Footprint high_in = footprint(raw, sample, axis, hi[ua] - kInTo * height_raw, hi[ua] - kInFrom * height_raw, cell);
+    res.inner_areas = {low_in.area, high_in.area};
+    const double inner = (low_in.area > 0 && high_in.area > 0) ? std::log(high_in.area / low_in.area) : 0;
+    res.end_score = ratio + 0.7 * ((low.parts >= 2 ? 1 : 0) - (high.parts >= 2 ? 1 : 0)) + kInWeight * inner;
   }
   if (opts.up_sign == 0) {
     if (!(std::abs(res.end_score) >= opts.min_end_score))
       throw InvalidInputError(fmt::format(
           "normalize_frame: cannot tell the head end from the feet end along {}: footprints of {} and {} "
-          "part(s), areas {:.4g} and {:.4g} (file units^2), score {:+.2f}; is this a body scan? "
-          "(NormalizeOptions::up_sign gives the direction)",
-          "xyz"[ua], res.end_parts[0], res.end_parts[1], res.end_areas[0], res.end_areas[1], res.end_score));
+          "part(s), areas {:.4g} and {:.4g} (file units^2), a fifth in {:.4g} and {:.4g}, score {:+.2f}; "
+          "is this a body scan? (NormalizeOptions::up_sign gives the direction)",
+          "xyz"[ua], res.end_parts[0], res.end_parts[1], res.end_areas[0], res.end_areas[1], res.inner_areas[0],
+          res.inner_areas[1], res.end_score));
     res.up_sign = res.end_score > 0 ? 1 : -1;
     res.sign_detected = true;
   } else {

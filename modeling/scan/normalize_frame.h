@@ -84,6 +84,7 @@ struct FrameResult {
   double end_score = 0;         ///< > 0: the low end (along +axis) is the feet
   std::array<int, 2> end_parts{};   ///< parts of the footprint at the low and high end
   std::array<double, 2> end_areas{};  ///< footprint areas at the low and high end, file units^2
+  std::array<double, 2> inner_areas{};  ///< the same 18-22% of the height in from each end
   std::size_t body_points = 0;  ///< points in the coarse body (estimation only)
   double seconds = 0;
   std::string brief_report() const;

@@ -270,11 +270,11 @@ Points cut_holes(const Points& pts, const TriMesh& mesh, double fraction, std::u
   return kept;
 }
 
-// Known failure (README, known gaps of "Scan to feature model"): a tenth of this
-// woman's scan cut away in round patches takes most of one foot, and
-// normalize_frame can no longer tell the head end from the feet end by their
-// footprints, so the scan is refused. Run with --gtest_also_run_disabled_tests.
-TEST(ProcessScan, DISABLED_holes_of_a_tenth_of_the_surface_over_a_foot) {
+// A tenth of this woman's scan cut away in round patches takes most of one foot:
+// the two end footprints are then of one part and alike in area, and
+// normalize_frame now tells the ends apart by the span a fifth of the height in from
+// each (shoulders against calves).
+TEST(ProcessScan, holes_of_a_tenth_of_the_surface_over_a_foot) {
   const Person woman = sample_people(builtin_population(), Sex::female, 1, 31)[0];
   const SynthesisResult truth = synthesize_body(woman, {.arm_abduction_deg = 30});
   const TriMesh mesh = build_mesh(truth.model);
