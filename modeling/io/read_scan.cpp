@@ -1598,9 +1598,13 @@ class GlbReader {
   bool has_bin_ = false;
   std::vector<double> xyz_;
   std::vector<int> triangles_;
-  static constexpr int kMaxVisits = 100000;  // node and primitive visits
+  // Node and primitive visits. A scan is one mesh or a few; 10,000 leaves room
+  // for any scene and bounds the work of a graph that multiplies visits (found
+  // by fuzz_glb: 100,000 visits of the 2 KB seed dag-instancing.glb took 11 s
+  // under the sanitizers on a loaded machine; 10,000 take 0.4 s).
+  static constexpr int kMaxVisits = 10000;
   static constexpr const char* kTooManyVisits =
-      "node hierarchy instances its meshes too often (over 100000 node and primitive visits)";
+      "node hierarchy instances its meshes too often (over 10000 node and primitive visits)";
   int visits_ = 0;
 };
 
