@@ -1374,9 +1374,36 @@ void Detector::run() {
       (void)close_at;
       return L;
     };
-    // Crotch length: the mid-sagittal section below the navel.
+    // Crotch length: the mid-sagittal section below the navel, as a taut tape
+    // lies on it: bridging the hollows (the buttocks' cleft, the small of the
+    // back) and not below the crotch, where the section's contour sags into
+    // the gap between the thighs. Its length is the convex hull's, less the
+    // chord across the top at the navel's level.
     const Plane pc = plane_with(Vec3(0.5 * (torso.front().front + torso.front().back), 0, 0.5 * (zc + zo)), Vec3::UnitY(), Vec3::UnitX());
-    V["crotch_length"] = section_length(pc, 0.3 * H, zo, nullptr);
+    V["crotch_length"] = kNaN;
+    if (Contour c = contour_of(slab(C, pc, 2.0, 0.3 * H), 180, false); c.ok) {
+      const int n = c.polar.bins();
+      std::vector<Vec3> pts(static_cast<std::size_t>(n));
+      for (int j = 0; j < n; ++j) {
+        const Vec2 q = c.polar.point(j);
+        pts[std::size_t(j)] = pc.c + q.x() * pc.u + q.y() * pc.v;
+      }
+      std::vector<Vec2> below, cross;
+      for (int j = 0; j < n; ++j) {
+        const Vec3 a = pts[std::size_t(j)], b = pts[std::size_t((j + 1) % n)];
+        if (a.z() <= zo) below.push_back(Vec2(a.x(), std::max(a.z(), zc)));
+        if ((a.z() - zo) * (b.z() - zo) < 0) {
+          const Vec3 m = a + (zo - a.z()) / (b.z() - a.z()) * (b - a);
+          below.push_back(Vec2(m.x(), m.z()));
+          cross.push_back(Vec2(m.x(), m.z()));
+        }
+      }
+      if (cross.size() == 2) {
+        Points2 q(Eigen::Index(below.size()), 2);
+        for (std::size_t i = 0; i < below.size(); ++i) q.row(Eigen::Index(i)) = below[i].transpose();
+        V["crotch_length"] = hull_perimeter(q) - (cross[0] - cross[1]).norm();
+      }
+    }
     // Vertical trunk girth: the section by the plane through the crotch and the
     // middle of the right shoulder that contains the front-back direction.
     const Vec3 mid(0, 0.5 * (-neck_half + acro[1].y()), 0.5 * (acro[1].z() + z_su));
@@ -1391,8 +1418,7 @@ void Detector::run() {
   for (const auto& m : builtin_catalogue().measurements) {
     // (Measured against synthesis truth these err by more than the population's
     // spread: bench_scan in the README. Synthesis takes its priors instead.)
-    static const std::set<std::string> kUntrusted = {
-        "vertical_trunk_girth", "crotch_length", "shoulder_length"};
+    static const std::set<std::string> kUntrusted = {"vertical_trunk_girth", "shoulder_length"};
     if (kUntrusted.count(m.name) || (m.name == "neck_base_girth" && !neck_base_trusted)) continue;
     if (!m.ansur.empty() && V.count(m.name) && std::isfinite(V[m.name])) A[m.ansur] = V[m.name];
   }
