@@ -972,6 +972,7 @@ void Detector::run() {
     V["lower_thigh_girth"] = lower_thigh / 2;
     A["lateralmalleolusheight"] = std::max(20.0, (ankle_z - 10) / 1.45);
     out.stance_mm = std::abs(ankle_c[0].y() - ankle_c[1].y());
+    out.ankle_height = ankle_z;
     // Feet: the points below the ankle, per side.
     double fl = 0, fbr = 0;
     for (int s = 0; s < 2; ++s) {
@@ -1540,6 +1541,7 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
   opts.arm_abduction_deg = std::clamp(m.arm_abduction_deg, 10.0, 55.0);
   opts.stance_width_mm = m.stance_mm;
   opts.trunk_depth_factor = m.trunk_depth_factor;
+  if (m.ankle_height > 0) opts.extra_targets["ankle_height"] = m.ankle_height;
   SynthesisResult r = synthesize_body(p, opts);
   FeatureModel model = r.model;
   if (fits) fits->clear();

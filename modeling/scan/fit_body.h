@@ -28,6 +28,7 @@ struct CloudMeasures {
   std::map<std::string, double> ansur;
   double arm_abduction_deg = 30;  ///< mean of both arms, from the vertical
   double stance_mm = 0;           ///< distance of the ankle centres
+  double ankle_height = 0;        ///< the narrowest leg above the foot, mean of both, mm
   bool female = true;             ///< the bust stands out from the underbust
   /// Upper-trunk depth at mid-armscye over synthesis's default for this bust
   /// depth (SynthesisOptions::trunk_depth_factor).

@@ -835,6 +835,15 @@ SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& op
   Plan q = initial_plan(person, opts);
   SynthesisResult res;
   res.targets = ansur_targets(person);
+  for (const auto& [name, value] : opts.extra_targets) {
+    if (name != "ankle_height")
+      throw InvalidInputError(fmt::format(
+          "Violated constraint: SynthesisOptions::extra_targets holds only ankle_height (has '{}')", name));
+    if (!(std::isfinite(value) && value > 0))
+      throw InvalidInputError(fmt::format(
+          "Violated constraint: SynthesisOptions::extra_targets['{}'] > 0 (is {})", name, value));
+    res.targets[name] = value;
+  }
   const auto& cat = builtin_catalogue();
 
   std::vector<Control> controls = {
@@ -848,6 +857,9 @@ SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& op
       {"hip_height", [](Plan& p) -> double& { return p.z_hip; }, 1},
       {"crotch_height", [](Plan& p) -> double& { return p.z_crotch; }, 1},
       {"knee_height", [](Plan& p) -> double& { return p.z_knee; }, 1},
+      // Set before the soles go onto the floor, the ankle rides on the lowest
+      // foot point's depth (10-17 mm) unless it is held.
+      {"ankle_height", [](Plan& p) -> double& { return p.z_ankle; }, 1},
       {"bust_girth", [](Plan& p) -> double& { return p.bust.girth; }, 1},
       {"bust_depth", [](Plan& p) -> double& { return p.bust.depth; }, 1},
       {"omphalion_waist_girth", [](Plan& p) -> double& { return p.omph.girth; }, 1},

@@ -25,6 +25,10 @@ struct SynthesisOptions {
   /// shoulder slope; waist and underbust by its square root) relative to their
   /// defaults. A scan measures it; a vertical trunk girth target overrides it.
   double trunk_depth_factor = 1;
+  /// Catalogue measurements to meet besides the person's ANSUR counterparts, by
+  /// name (mm). Only those synthesis has a control for count: ankle_height
+  /// (a scan measures it; ANSUR's lateral malleolus is another landmark).
+  std::map<std::string, double> extra_targets;
   int max_iterations = 16;         ///< outer re-measure loops
   double tolerance_mm = 0.3;       ///< stop when every target is this close
 };

@@ -118,6 +118,30 @@ TEST(SynthesizeBody, is_deterministic) {
   EXPECT_EQ(a.model.to_vector(), b.model.to_vector());
 }
 
+TEST(SynthesizeBody, holds_an_ankle_height_given_besides_the_survey) {
+  // Without the target the ankle ring rides on the lowest foot point's depth
+  // below the floor; a scan's ankle height is met as the other heights are.
+  const auto people = sample_people(builtin_population(), Sex::male, 3, 11);
+  for (const auto& p : people) {
+    const double free = synthesize_body(p).measured.values["ankle_height"];
+    for (const double target : {free - 12, free + 9}) {
+      SynthesisOptions opts;
+      opts.extra_targets["ankle_height"] = target;
+      const auto res = synthesize_body(p, opts);
+      EXPECT_NEAR(res.measured.values["ankle_height"], target, 1.0) << p.id;
+      EXPECT_NEAR(res.measured.values["stature"], p.values.at("stature"), 2.0) << p.id;
+      EXPECT_NEAR(res.measured.values["knee_height"], p.values.at("kneeheightmidpatella"), 2.0) << p.id;
+    }
+  }
+  SynthesisOptions bad;
+  bad.extra_targets["waist_girth"] = 800;
+  EXPECT_TRUE(test::throws_with<InvalidInputError>([&] { synthesize_body(people[0], bad); },
+                                                   {"extra_targets", "waist_girth"}));
+  bad.extra_targets = {{"ankle_height", -3}};
+  EXPECT_TRUE(test::throws_with<InvalidInputError>([&] { synthesize_body(people[0], bad); },
+                                                   {"extra_targets", "-3"}));
+}
+
 TEST(SynthesizeBody, refuses_a_person_without_stature) {
   Person p;
   p.id = "nobody";
