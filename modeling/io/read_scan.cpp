@@ -1151,6 +1151,15 @@ class DracoHeaderReader {
                                                   (static_cast<unsigned char>(data_[10]) << 8));
     pos_ = kHeader;
     if (version_ >= kV1_3 && (flags & 0x8000)) skip_metadata();
+    // Before bitstream 2.3 a k-d tree point cloud repeats its point count, as a
+    // uint32 after the attribute descriptors, and Draco sizes the attribute by
+    // that one (found by fuzz_drc: 256 GB for a 44-byte file). Draco has
+    // written 2.3 since 2018; older such files are refused rather than parsed.
+    if (type == 0 && method == 1 && version_ < kV2_3) {
+      bad(fmt::format("Draco k-d tree point clouds of bitstream {}.{} (before 2.3) are not read; "
+                      "re-encode it with a current Draco",
+                      major, minor));
+    }
     if (type == 0) {  // point cloud, sequential or k-d tree: int32 point count
       const auto n = static_cast<std::int32_t>(u32());
       if (n < 0) bad(fmt::format("malformed Draco header: {} points", n));
@@ -1241,7 +1250,8 @@ class DracoHeaderReader {
 
   static constexpr int kV1_3 = (1 << 8) | 3;  // Draco's bitstream version 1.3
   static constexpr int kV2_0 = 2 << 8;        // 2.0
-  static constexpr int kV2_2 = (2 << 8) | 2;  // and 2.2
+  static constexpr int kV2_2 = (2 << 8) | 2;  // 2.2
+  static constexpr int kV2_3 = (2 << 8) | 3;  // 2.3
 
   const Request& req_;
   std::string_view data_;

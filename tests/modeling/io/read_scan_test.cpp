@@ -549,6 +549,14 @@ TEST(ReadScan, draco_header_claiming_billions_of_points_or_faces_is_refused_befo
   EXPECT_TRUE(throws_with<IoError>([&] { read_scan(dir / "metadata-cut.drc"); },
                                    {"metadata-cut.drc", "truncated Draco header"}));
 
+  // A k-d tree cloud of bitstream 2.0 repeats its count after the attribute
+  // descriptors (fuzz_drc: 3 points in the header, 256 GB asked for by the
+  // second count): such old files are refused by their version.
+  write_file(dir / "kdtree-2.0.drc",
+             std::string("DRACO\x02\x00\x00\x01\x01\x01", 11) + int32(3) + std::string(30, '\x01'));
+  EXPECT_TRUE(throws_with<IoError>([&] { read_scan(dir / "kdtree-2.0.drc"); },
+                                   {"kdtree-2.0.drc", "bitstream 2.0 (before 2.3) are not read"}));
+
   // Meshes: the CI finding (Edgebreaker, bitstream 1.1, uint32 counts), the
   // same claim at bitstream 2.2 (varints), and a sequential mesh whose faces
   // are few but whose points are four billion.
