@@ -384,7 +384,7 @@ double crease_level(std::vector<std::vector<double>>& bins, double wall_top) {
     while (b < tops.size() && tops[b] <= tops[a] + kBand) ++b;
     if (b - a > best_count) best_count = b - a, best_from = a;
   }
-  if (best_count >= 6) return tops[best_from + best_count / 2];
+  if (best_count >= 4) return tops[best_from + best_count / 2];
   double crease = kNaN;
   for (const int dir : {+1, -1}) {
     int b = dir > 0 ? 0 : n - 1;
