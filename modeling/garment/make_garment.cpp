@@ -877,6 +877,13 @@ class GarmentBuilder {
                {"yoke", reversed(yb[0])},
                {"armhole_back_left", c.armhole_back},
                {"side_left", reversed(side_left)}};
+    // An underarm dart along the bust row from the side seam towards the
+    // shoulder blade: on bodies whose torso rings crowd under the armpit the
+    // cloth steps in above the bust row at the sides, a crease along the row
+    // that a slit along it opens (its two legs take the different curves of
+    // the cloth below and above the crease).
+    const double back_dart = 0.6 * (ubl - Qc - 1.5 * S_.cs);
+    bl.darts = {{{"dart_side", Vb, Qc, Qc + back_dart, true}}};
     specs.push_back(bl);
     PieceSpec br{"back_side_right", {}, 0.5 * (ubr + 3 * Qc), ubr, 3 * Qc, Vw, vyb, {}};
     br.loop = {{"hem", row_points(Vw, ubr, 3 * Qc)},
@@ -884,6 +891,7 @@ class GarmentBuilder {
                {"armhole_back_right", shifted(reversed(mirrored(c.armhole_back)), P)},
                {"yoke", reversed(yb.back())},
                {"princess", reversed(princess_back_right)}};
+    br.darts = {{{"dart_side", Vb, 3 * Qc, 3 * Qc - back_dart, true}}};
     specs.push_back(br);
     for (const char* side : {"left", "right"}) {
       const std::string s = side;

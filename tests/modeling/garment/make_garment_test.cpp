@@ -75,14 +75,12 @@ TEST(MakeGarment, patterns_are_unfolded_and_close_to_their_3d_pieces) {
 }
 
 // The flattening figures, recomputed edge by edge from the 3D and 2D
-// meshes: edge strain RMS <= 1%, max <= 3%, area change <= 1% on every piece;
-// `side_max` for the largest strain of the side panels instead (see below).
-void expect_flattening_limits(const Garment& g, const std::string& body, double side_max = 0.03) {
+// meshes: edge strain RMS <= 1%, max <= 3%, area change <= 1% on every piece.
+void expect_flattening_limits(const Garment& g, const std::string& body) {
   for (const auto& p : g.pieces) {
     const FlattenStrain s = flatten_strain(p.mesh, p.flat);
-    const bool side = p.name.find("_side_") != std::string::npos;
     EXPECT_LE(s.rms, 0.01) << body << " " << p.name;
-    EXPECT_LE(s.max, side ? side_max : 0.03) << body << " " << p.name;
+    EXPECT_LE(s.max, 0.03) << body << " " << p.name;
     EXPECT_LE(s.area_change, 0.01) << body << " " << p.name;
     EXPECT_EQ(s.folded, 0) << body << " " << p.name;
   }
@@ -95,12 +93,11 @@ TEST(MakeGarment, every_piece_meets_the_flattening_limits) {
   expect_flattening_limits(make_garment(mtm, {.type = GarmentType::bodice}),
                            "made-to-measure bodice");
   // The synthetic men's chest, bust and armpit rings lie within a few
-  // millimetres under the armpit, a crease that ends at the armhole; this man's
-  // right side front keeps a largest strain of 3.13% (README, Known gaps), so
-  // the side panels are held to 3.5% there and every other figure to its limit.
+  // millimetres under the armpit: the cloth steps in above the bust row at the
+  // sides, a crease the side panels' darts along the bust row open.
   expect_flattening_limits(
-      make_garment(test::garment_test_body(Sex::male), {.type = GarmentType::dress}), "man's dress",
-      0.035);
+      make_garment(test::garment_test_body(Sex::male), {.type = GarmentType::dress}),
+      "man's dress");
 }
 
 TEST(MakeGarment, princess_lines_run_from_the_waist_through_the_bust_point) {
@@ -225,6 +222,24 @@ TEST(MakeGarment, darts_open_where_the_bodice_needs_them) {
   const GarmentPiece& plain_side = piece(plain, "front_side_left");
   EXPECT_TRUE(plain_side.darts.empty());
   EXPECT_GT(plain_side.strain.rms, side.strain.rms);
+}
+
+TEST(MakeGarment, back_side_panels_open_the_crease_under_the_armpit_with_a_dart) {
+  // bench_garment's second man (seed 3): his chest, bust and armpit rings lie
+  // within 3.3 mm of height, and above the bust row the cloth steps in by about
+  // 7 mm at the sides. Without a dart along the bust row his left back side
+  // panel kept a largest strain of 4.2% after six automatic darts; the underarm
+  // dart from the side seam opens the crease and both meet every limit.
+  const FeatureModel body =
+      synthesize_body(sample_people(builtin_population(), Sex::male, 5, 3)[1]).model;
+  const Garment g = make_garment(body, {.type = GarmentType::bodice});
+  for (const char* name : {"back_side_left", "back_side_right"}) {
+    const GarmentPiece& p = piece(g, name);
+    ASSERT_FALSE(p.darts.empty()) << name;
+    EXPECT_EQ(p.darts[0].name, "dart_side") << name;
+    EXPECT_GT(p.darts[0].intake_mm, 1.0) << name;
+  }
+  expect_flattening_limits(g, "second man's bodice (seed 3)");
 }
 
 TEST(MakeGarment, sewn_seams_are_equal_on_the_patterns_within_1_mm) {
