@@ -220,6 +220,21 @@ double ease_at(const Ease& e, const Levels& L, double z) {
   return e.hip;
 }
 
+// Parameter plane: U along the columns at their mean spacing, V the mean
+// distance between rows, so the plane is close to the cloth's lengths.
+void parameterize(Surface& S) {
+  double spacing = 0;
+  for (const auto& g : S.grid)
+    for (int j = 0; j < S.N; ++j) spacing += (g[(j + 1) % S.N] - g[j]).norm();
+  S.cs = spacing / (double(S.grid.size()) * S.N);
+  S.V.assign(S.rows.size(), 0);
+  for (std::size_t k = 1; k < S.rows.size(); ++k) {
+    double d = 0;
+    for (int j = 0; j < S.N; ++j) d += (S.grid[k][j] - S.grid[k - 1][j]).norm();
+    S.V[k] = S.V[k - 1] + d / S.N;
+  }
+}
+
 Surface build_surface(const BodyRings& R, const BodyTemplate& T, const Levels& L,
                       const GarmentOptions& opts) {
   const auto& torso = R.points[0];
@@ -354,18 +369,7 @@ Surface build_surface(const BodyRings& R, const BodyTemplate& T, const Levels& L
     }
     S.grid = std::move(next);
   }
-  // Parameter plane: U along the columns at their mean spacing, V the mean
-  // distance between rows, so the plane is close to the cloth's lengths.
-  double spacing = 0;
-  for (const auto& g : S.grid)
-    for (int j = 0; j < S.N; ++j) spacing += (g[(j + 1) % S.N] - g[j]).norm();
-  S.cs = spacing / (double(S.grid.size()) * S.N);
-  S.V.assign(rows.size(), 0);
-  for (std::size_t k = 1; k < rows.size(); ++k) {
-    double d = 0;
-    for (int j = 0; j < S.N; ++j) d += (S.grid[k][j] - S.grid[k - 1][j]).norm();
-    S.V[k] = S.V[k - 1] + d / S.N;
-  }
+  parameterize(S);
   (void)T;
   return S;
 }
@@ -503,6 +507,7 @@ class GarmentBuilder {
     L_.t_top = double(rings_.points[0].size() - 1);
     S_ = build_surface(rings_, T, L_, opts);
     armhole_half_columns_ = double(topo.armhole_half_width) / topo.parts[0].ring_samples * S_.N;
+    hang_from_yokes();
   }
 
   Garment build() {
@@ -592,6 +597,76 @@ class GarmentBuilder {
     for (std::size_t i = 0; i < pts.size(); ++i) p.row(i) = pts[i].transpose();
     return p;
   }
+  // V of the garment armhole's lowest point: armhole_drop below the body's
+  // armpit, but never below the bust row: on a body whose bust level lies
+  // close under the armpit (seen on surrogate bodies, 9 mm), a deeper armhole
+  // would cut the garment's sides away at the bust and its bust girth would
+  // come out short of body + ease (by 10-26 mm).
+  double armhole_v() const {
+    const double Vb = V_of_t(L_.t_bust), Vpit = V_of_t(L_.t_armpit);
+    return std::min(Vpit, std::max(Vpit - opts_.armhole_drop_mm, Vb + 0.5 * opts_.grid_spacing_mm));
+  }
+
+  // Between the bust row and the yoke seams the cloth hangs from the seam: in
+  // each column the rows there move out (never in) to the upper hull of the
+  // column's profile (distance from the rows' centres against height), with
+  // the bust row (it carries the bust girth) and the yoke row where they are.
+  // On the synthetic men the chest, bust and armpit rings crowd within a few
+  // millimetres under the armpit and the cloth following them steps in by 4-7
+  // mm at the sides; cloth bridges such a step rather than following it, and
+  // the bend it keeps lies on the yoke seam, where two pieces meet.
+  void hang_from_yokes() {
+    const int kb = S_.row_of_t(L_.t_bust);
+    const double Vap = armhole_v(), Vac = V_of_t(L_.t_across);
+    auto row_index = [&](double v) {
+      for (int k = 0; k < int(S_.V.size()); ++k)
+        if (S_.V[k] == v) return k;
+      return -1;
+    };
+    yoke_k_front_ = row_index(yoke_row(Vap, Vac, opts_.yoke_front_level));
+    yoke_k_back_ = row_index(yoke_row(Vap, Vac, opts_.yoke_back_level));
+    std::vector<Vec2> centre(S_.grid.size(), Vec2::Zero());
+    for (std::size_t k = 0; k < S_.grid.size(); ++k) {
+      for (const auto& p : S_.grid[k]) centre[k] += p.head<2>();
+      centre[k] /= S_.N;
+    }
+    for (int j = 0; j < S_.N; ++j) {
+      const int ky = (j >= S_.Q && j <= 3 * S_.Q) ? yoke_k_back_ : yoke_k_front_;
+      if (ky <= kb + 1) continue;
+      std::vector<double> z, d;
+      for (int k = kb; k <= ky; ++k) {
+        z.push_back(S_.grid[k][j].z());
+        d.push_back((S_.grid[k][j].head<2>() - centre[k]).norm());
+      }
+      bool monotone = true;
+      for (std::size_t i = 1; i < z.size(); ++i) monotone = monotone && z[i] > z[i - 1];
+      if (!monotone) continue;
+      // Upper hull (monotone chain) of the points (z, d).
+      std::vector<int> hull;
+      for (int i = 0; i < int(z.size()); ++i) {
+        while (hull.size() >= 2) {
+          const int a = hull[hull.size() - 2], b = hull.back();
+          const double cross = (z[b] - z[a]) * (d[i] - d[a]) - (d[b] - d[a]) * (z[i] - z[a]);
+          if (cross >= 0)
+            hull.pop_back();  // b lies on or under the chord a-i
+          else
+            break;
+        }
+        hull.push_back(i);
+      }
+      for (std::size_t h = 0; h + 1 < hull.size(); ++h)
+        for (int i = hull[h] + 1; i < hull[h + 1]; ++i) {
+          const int a = hull[h], b = hull[h + 1];
+          const double target = d[a] + (d[b] - d[a]) * (z[i] - z[a]) / (z[b] - z[a]);
+          if (target <= d[i] || d[i] < 1e-9) continue;
+          Vec3& p = S_.grid[kb + i][j];
+          const Vec2 c = centre[kb + i];
+          p.head<2>() = c + (p.head<2>() - c) * (target / d[i]);
+        }
+    }
+    parameterize(S_);
+  }
+
   // V of the grid row nearest `fraction` of the way from the garment armpit to
   // the across level, at least half a grid spacing above the armpit.
   double yoke_row(double v_armpit, double v_across, double fraction) const {
@@ -628,14 +703,7 @@ class GarmentBuilder {
   LeftCurves left_curves() const {
     LeftCurves c;
     const double Qc = S_.Q * S_.cs, cs = S_.cs;
-    // The armhole's lowest point sits armhole_drop below the body's armpit, but
-    // never below the bust row: on a body whose bust level lies close under the
-    // armpit (seen on surrogate bodies, 9 mm), a deeper armhole would cut the
-    // garment's sides away at the bust and its bust girth would come out short
-    // of body + ease (by 10-26 mm).
-    const double Vb = V_of_t(L_.t_bust), Vpit = V_of_t(L_.t_armpit);
-    const double Vap =
-        std::min(Vpit, std::max(Vpit - opts_.armhole_drop_mm, Vb + 0.5 * opts_.grid_spacing_mm));
+    const double Vap = armhole_v();
     const double Vac = V_of_t(L_.t_across), Vacro = V_of_t(L_.t_acromion), Vtop = S_.V.back();
     c.v_armpit = Vap;
     const double a = (armhole_half_columns_ + 1) * cs, w = 0.5 * a;
@@ -670,8 +738,10 @@ class GarmentBuilder {
     // armhole to armhole: above them the cloth wraps up to the neck, below it
     // curves round the bust or the shoulder blades; neither part alone is far
     // from developable.
-    c.v_yoke_front = yoke_row(Vap, Vac, opts_.yoke_front_level);
-    c.v_yoke_back = yoke_row(Vap, Vac, opts_.yoke_back_level);
+    c.v_yoke_front =
+        yoke_k_front_ >= 0 ? S_.V[yoke_k_front_] : yoke_row(Vap, Vac, opts_.yoke_front_level);
+    c.v_yoke_back =
+        yoke_k_back_ >= 0 ? S_.V[yoke_k_back_] : yoke_row(Vap, Vac, opts_.yoke_back_level);
     auto where_v = [&](double lo, double hi, double y) {  // the armhole rises from lo to hi
       const bool rising = arm.at(hi).y() > arm.at(lo).y();
       for (int it = 0; it < 60; ++it) {
@@ -1687,6 +1757,8 @@ class GarmentBuilder {
   Levels L_{};
   Surface S_;
   double armhole_half_columns_ = 4;
+  // Rows of the yoke seams, fixed when the cloth is hung from them.
+  int yoke_k_front_ = -1, yoke_k_back_ = -1;
   mutable double w_ = 0;  // half width of a shoulder piece at the neck, set by left_curves
 };
 

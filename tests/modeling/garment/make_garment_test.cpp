@@ -224,20 +224,20 @@ TEST(MakeGarment, darts_open_where_the_bodice_needs_them) {
   EXPECT_GT(plain_side.strain.rms, side.strain.rms);
 }
 
-TEST(MakeGarment, back_side_panels_open_the_crease_under_the_armpit_with_a_dart) {
+TEST(MakeGarment, cloth_bridges_the_step_where_the_rings_crowd_under_the_armpit) {
   // bench_garment's second man (seed 3): his chest, bust and armpit rings lie
-  // within 3.3 mm of height, and above the bust row the cloth steps in by about
-  // 7 mm at the sides. Without a dart along the bust row his left back side
-  // panel kept a largest strain of 4.2% after six automatic darts; the underarm
-  // dart from the side seam opens the crease and both meet every limit.
+  // within 3.3 mm of height, and a cloth following them steps in by about 7 mm
+  // at the sides just above the bust row. With neither the underarm dart nor
+  // the cloth hung from the yoke seams his left back side panel kept a largest
+  // strain of 4.2% after six automatic darts; now every piece meets the limits
+  // and the back side panels need one dart at most (the underarm dart).
   const FeatureModel body =
       synthesize_body(sample_people(builtin_population(), Sex::male, 5, 3)[1]).model;
   const Garment g = make_garment(body, {.type = GarmentType::bodice});
   for (const char* name : {"back_side_left", "back_side_right"}) {
     const GarmentPiece& p = piece(g, name);
-    ASSERT_FALSE(p.darts.empty()) << name;
-    EXPECT_EQ(p.darts[0].name, "dart_side") << name;
-    EXPECT_GT(p.darts[0].intake_mm, 1.0) << name;
+    EXPECT_LE(p.darts.size(), 1u) << name;
+    for (const auto& d : p.darts) EXPECT_EQ(d.name, "dart_side") << name;
   }
   expect_flattening_limits(g, "second man's bodice (seed 3)");
 }
