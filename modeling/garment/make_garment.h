@@ -44,9 +44,9 @@ struct GarmentOptions {
                                     ///< the bust row lies closer under the armpit)
   double front_neck_drop_mm = 10;   ///< front neckline below the front neck point, mm
   double back_neck_drop_mm = 4;     ///< back neckline below the cervicale, mm
-  double yoke_front_level = 0.8;  ///< front yoke seam: 0 at the garment armpit, 1 at the
+  double yoke_front_level = 1.0;  ///< front yoke seam: 0 at the garment armpit, 1 at the
                                   ///< across-front level (the nearest row of the cloth)
-  double yoke_back_level = 0.8;   ///< back yoke seam, the same between armpit and across-back
+  double yoke_back_level = 1.0;   ///< back yoke seam, the same between armpit and across-back
   bool centre_back_seam = true;   ///< the back yoke in two halves sewn at the centre back
   double skirt_length_mm = 0;       ///< waist to hem; 0: half-way between crotch and knee
   int surface_smoothing = 10;       ///< umbrella steps along the cloth's columns (0: none)
