@@ -44,17 +44,17 @@ struct GarmentOptions {
                                     ///< the bust row lies closer under the armpit)
   double front_neck_drop_mm = 10;   ///< front neckline below the front neck point, mm
   double back_neck_drop_mm = 4;     ///< back neckline below the cervicale, mm
-  double yoke_front_level = 1.0;  ///< front yoke seam: 0 at the garment armpit, 1 at the
-                                  ///< across-front level (the nearest row of the cloth)
-  double yoke_back_level = 1.0;   ///< back yoke seam, the same between armpit and across-back
-  bool centre_back_seam = true;   ///< the back yoke in two halves sewn at the centre back
+  double yoke_front_level = 1.0;    ///< front yoke seam: 0 at the garment armpit, 1 at the
+                                    ///< across-front level (the nearest row of the cloth)
+  double yoke_back_level = 1.0;     ///< back yoke seam, the same between armpit and across-back
+  bool centre_back_seam = true;     ///< the back yoke in two halves sewn at the centre back
   double skirt_length_mm = 0;       ///< waist to hem; 0: half-way between crotch and knee
   int surface_smoothing = 10;       ///< umbrella steps along the cloth's columns (0: none)
   double strain_limit = 0.03;       ///< largest edge strain a pattern may have before a dart is cut
   double strain_rms_limit = 0.01;   ///< RMS edge strain a pattern may have before a dart is cut
   double area_change_limit = 0.01;  ///< area change a pattern may have before a dart is cut
-  int max_auto_darts = 6;  ///< slits cut automatically towards the most strained vertex (pairs on
-                           ///< symmetric pieces) when the planned darts are not enough
+  int max_auto_darts = 12;  ///< slits cut automatically towards the most strained vertex (pairs on
+                            ///< symmetric pieces) when the planned darts are not enough
   TriangulateOptions triangulate{};
   FlattenOptions flatten{};
 };
