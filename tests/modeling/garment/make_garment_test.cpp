@@ -1,10 +1,13 @@
 #include "modeling/garment/make_garment.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <map>
 #include <set>
+#include <tuple>
+#include <vector>
 
 #include "modeling/body/measure.h"
 #include "modeling/core/errors.h"
@@ -240,6 +243,23 @@ TEST(MakeGarment, cloth_bridges_the_step_where_the_rings_crowd_under_the_armpit)
     for (const auto& d : p.darts) EXPECT_EQ(d.name, "dart_side") << name;
   }
   expect_flattening_limits(g, "second man's bodice (seed 3)");
+}
+
+TEST(MakeGarment, the_benchmarks_hardest_bodices_meet_the_flattening_limits) {
+  // The bench's bodices (bench_garment, 5 bodies a sex) with the largest
+  // strains before the cloth was hung from the yoke seams, the yoke seams
+  // moved to the across row and the automatic darts allowed 12: seed 3's
+  // first man (front yoke 5.9%), seed 7's first woman (back yoke half 6.1%),
+  // first man (front yoke 5.7%) and third man (side fronts 4.0%, area 1.3%).
+  const std::vector<std::tuple<unsigned, Sex, int>> bodies{
+      {3, Sex::male, 0}, {7, Sex::female, 0}, {7, Sex::male, 0}, {7, Sex::male, 2}};
+  for (const auto& [seed, sex, i] : bodies) {
+    const FeatureModel body =
+        synthesize_body(sample_people(builtin_population(), sex, 5, seed)[i]).model;
+    expect_flattening_limits(
+        make_garment(body, {.type = GarmentType::bodice}),
+        fmt::format("seed {} {} {} bodice", seed, sex == Sex::male ? "man" : "woman", i));
+  }
 }
 
 TEST(MakeGarment, sewn_seams_are_equal_on_the_patterns_within_1_mm) {
