@@ -1151,6 +1151,13 @@ class GarmentBuilder {
         if (!d.along_row) dart_cols.insert(std::lround(d.u / S_.cs));
     std::vector<Vec2> ipts;
     std::vector<VertexLock> locks;
+    // The parameter plane shrinks to under half its width in 3D near the front
+    // neck, so an interior point is also kept 0.4 grid spacings from the
+    // boundary on the surface: nearer, it makes 1-2 mm edges whose strain no
+    // dart relieves (5% on one woman's front yoke).
+    constexpr double kClearance3d = 0.4;
+    std::vector<Vec3> b3;
+    for (const Vec2& q : bpts) b3.push_back(S_.at(q.x(), q.y()));
     const int j0 = int(std::floor(spec.u_lo / S_.cs)), j1 = int(std::ceil(spec.u_hi / S_.cs));
     for (int k = 0; k < int(S_.V.size()); ++k) {
       if (S_.V[k] < spec.v_lo - 1 || S_.V[k] > spec.v_hi + 1) continue;
@@ -1163,9 +1170,11 @@ class GarmentBuilder {
         }
         if (!point_in_polygon(boundary, p)) continue;
         const double keep = 0.6 * std::min(S_.cs, std::max(dv, 0.5 * S_.cs));
+        const double keep3 = kClearance3d * S_.cs;
+        const Vec3 x = S_.at(p.x(), p.y());
         bool near = false;
-        for (const Vec2& q : bpts)
-          if ((q - p).norm() < keep) {
+        for (std::size_t i = 0; i < bpts.size(); ++i)
+          if ((bpts[i] - p).norm() < keep || (b3[i] - x).norm() < keep3) {
             near = true;
             break;
           }
