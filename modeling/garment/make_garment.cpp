@@ -1156,7 +1156,9 @@ class GarmentBuilder {
     // boundary on the surface: nearer, it makes 1-2 mm edges whose strain no
     // dart relieves (5% on one woman's front yoke).
     constexpr double kClearance3d = 0.4;
+    const double keep3 = kClearance3d * S_.cs;
     std::vector<Vec3> b3;
+    b3.reserve(bpts.size());
     for (const Vec2& q : bpts) b3.push_back(S_.at(q.x(), q.y()));
     const int j0 = int(std::floor(spec.u_lo / S_.cs)), j1 = int(std::ceil(spec.u_hi / S_.cs));
     for (int k = 0; k < int(S_.V.size()); ++k) {
@@ -1170,7 +1172,6 @@ class GarmentBuilder {
         }
         if (!point_in_polygon(boundary, p)) continue;
         const double keep = 0.6 * std::min(S_.cs, std::max(dv, 0.5 * S_.cs));
-        const double keep3 = kClearance3d * S_.cs;
         const Vec3 x = S_.at(p.x(), p.y());
         bool near = false;
         for (std::size_t i = 0; i < bpts.size(); ++i)
