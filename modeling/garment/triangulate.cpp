@@ -3,8 +3,11 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
+#include <deque>
 #include <map>
 #include <set>
+#include <unordered_map>
 
 #include "modeling/core/errors.h"
 
@@ -14,6 +17,21 @@ namespace {
 
 double orient(const Vec2& a, const Vec2& b, const Vec2& c) {
   return (b - a).x() * (c - a).y() - (b - a).y() * (c - a).x();
+}
+
+// > 0 when d lies inside the circumcircle of the counter-clockwise triangle abc.
+double in_circle(const Vec2& a, const Vec2& b, const Vec2& c, const Vec2& d) {
+  const Vec2 ad = a - d, bd = b - d, cd = c - d;
+  return ad.squaredNorm() * (bd.x() * cd.y() - cd.x() * bd.y()) -
+         bd.squaredNorm() * (ad.x() * cd.y() - cd.x() * ad.y()) +
+         cd.squaredNorm() * (ad.x() * bd.y() - bd.x() * ad.y());
+}
+
+// True when the open segments pq and ab cross at one point inside both.
+bool segments_cross(const Vec2& p, const Vec2& q, const Vec2& a, const Vec2& b) {
+  const double o1 = orient(p, q, a), o2 = orient(p, q, b);
+  const double o3 = orient(a, b, p), o4 = orient(a, b, q);
+  return ((o1 > 0 && o2 < 0) || (o1 < 0 && o2 > 0)) && ((o3 > 0 && o4 < 0) || (o3 < 0 && o4 > 0));
 }
 
 struct Tri {
@@ -41,21 +59,10 @@ Tri make_tri(const std::vector<Vec2>& p, int a, int b, int c) {
   return t;
 }
 
-}  // namespace
-
-Faces bowyer_watson(const Points2& points) {
-  const int n = int(points.rows());
-  std::vector<Vec2> p(n + 3);
-  Vec2 lo(1e300, 1e300), hi(-1e300, -1e300);
-  for (int i = 0; i < n; ++i) {
-    p[i] = points.row(i).transpose();
-    lo = lo.cwiseMin(p[i]), hi = hi.cwiseMax(p[i]);
-  }
-  const Vec2 mid = 0.5 * (lo + hi);
-  const double span = std::max((hi - lo).maxCoeff(), 1.0) * 20;
-  p[n] = mid + Vec2(-span, -span);
-  p[n + 1] = mid + Vec2(span, -span);
-  p[n + 2] = mid + Vec2(0, span);
+// Bowyer-Watson over `p` (whose last three points are the enclosing triangle's
+// corners), inserting the others in order; the triangles keep those corners.
+std::vector<std::array<int, 3>> bowyer_watson_enclosed(const std::vector<Vec2>& p) {
+  const int n = int(p.size()) - 3;
   std::vector<Tri> tris{make_tri(p, n, n + 1, n + 2)};
   std::vector<int> bad;
   std::map<std::pair<int, int>, int> edge_count;
@@ -88,7 +95,165 @@ Faces bowyer_watson(const Points2& points) {
   }
   std::vector<std::array<int, 3>> out;
   for (const Tri& t : tris)
-    if (t.alive && t.v[0] < n && t.v[1] < n && t.v[2] < n) out.push_back(t.v);
+    if (t.alive) out.push_back(t.v);
+  return out;
+}
+
+std::vector<Vec2> with_enclosing_triangle(const Points2& points) {
+  const int n = int(points.rows());
+  std::vector<Vec2> p(n + 3);
+  Vec2 lo(1e300, 1e300), hi(-1e300, -1e300);
+  for (int i = 0; i < n; ++i) {
+    p[i] = points.row(i).transpose();
+    lo = lo.cwiseMin(p[i]), hi = hi.cwiseMax(p[i]);
+  }
+  const Vec2 mid = 0.5 * (lo + hi);
+  const double span = std::max((hi - lo).maxCoeff(), 1.0) * 20;
+  p[n] = mid + Vec2(-span, -span);
+  p[n + 1] = mid + Vec2(span, -span);
+  p[n + 2] = mid + Vec2(0, span);
+  return p;
+}
+
+std::uint64_t key(int a, int b) { return (std::uint64_t(std::uint32_t(a)) << 32) | std::uint32_t(b); }
+std::uint64_t ukey(int a, int b) { return key(std::min(a, b), std::max(a, b)); }
+
+// A triangulation with its directed edges indexed, for edge flips.
+class FlipMesh {
+ public:
+  FlipMesh(const std::vector<Vec2>& p, std::vector<std::array<int, 3>> tris)
+      : p_(p), t_(std::move(tris)) {
+    for (int f = 0; f < int(t_.size()); ++f) index(f);
+  }
+  const std::vector<std::array<int, 3>>& triangles() const { return t_; }
+  bool has_edge(int a, int b) const { return owner_.count(key(a, b)) || owner_.count(key(b, a)); }
+
+  // The undirected edges, each once.
+  std::vector<std::pair<int, int>> edges() const {
+    std::vector<std::pair<int, int>> e;
+    for (const auto& t : t_)
+      for (int k = 0; k < 3; ++k) {
+        const int a = t[k], b = t[(k + 1) % 3];
+        if (a < b || !owner_.count(key(b, a))) e.emplace_back(a, b);
+      }
+    return e;
+  }
+
+  // The vertices opposite the edge a-b: c in (a, b, c), d in (b, a, d); false
+  // when the edge has a triangle on one side only.
+  bool opposite(int a, int b, int& c, int& d) const {
+    const auto f = owner_.find(key(a, b)), g = owner_.find(key(b, a));
+    if (f == owner_.end() || g == owner_.end()) return false;
+    c = third(f->second, a, b), d = third(g->second, b, a);
+    return true;
+  }
+
+  // True when the two triangles on a-b form a strictly convex quadrilateral,
+  // so the edge can be flipped to c-d.
+  bool flippable(int a, int b) const {
+    int c = -1, d = -1;
+    if (!opposite(a, b, c, d)) return false;
+    return orient(p_[a], p_[d], p_[c]) > 0 && orient(p_[d], p_[b], p_[c]) > 0;
+  }
+
+  // Replaces a-b by c-d; returns {c, d}.
+  std::pair<int, int> flip(int a, int b) {
+    int c = -1, d = -1;
+    opposite(a, b, c, d);
+    const int f = owner_.at(key(a, b)), g = owner_.at(key(b, a));
+    unindex(f), unindex(g);
+    t_[f] = {a, d, c};
+    t_[g] = {d, b, c};
+    index(f), index(g);
+    return {c, d};
+  }
+
+  // True when the edge a-b is not locally Delaunay (and can be flipped).
+  bool should_flip(int a, int b) const {
+    int c = -1, d = -1;
+    if (!opposite(a, b, c, d) || !flippable(a, b)) return false;
+    const double scale = (p_[a] - p_[b]).squaredNorm() + (p_[c] - p_[d]).squaredNorm();
+    return in_circle(p_[a], p_[b], p_[c], p_[d]) > 1e-12 * scale * scale;
+  }
+
+ private:
+  int third(int f, int a, int b) const {
+    for (int v : t_[f])
+      if (v != a && v != b) return v;
+    return -1;
+  }
+  void index(int f) {
+    for (int k = 0; k < 3; ++k) owner_[key(t_[f][k], t_[f][(k + 1) % 3])] = f;
+  }
+  void unindex(int f) {
+    for (int k = 0; k < 3; ++k) owner_.erase(key(t_[f][k], t_[f][(k + 1) % 3]));
+  }
+
+  const std::vector<Vec2>& p_;
+  std::vector<std::array<int, 3>> t_;
+  std::unordered_map<std::uint64_t, int> owner_;
+};
+
+// Puts the segment a-b into the triangulation by flipping the edges that cross
+// it (Sloan's edge recovery), then flips the new edges back towards Delaunay
+// wherever no constraint forbids it. \throw SolverError (through `fail`) when a
+// constraint crosses another or runs through a point.
+template <class Fail>
+void recover_edge(FlipMesh& m, const std::vector<Vec2>& p, int a, int b,
+                  const std::unordered_map<std::uint64_t, char>& constrained, Fail&& fail) {
+  if (m.has_edge(a, b)) return;
+  std::deque<std::pair<int, int>> crossing;
+  for (const auto& [u, v] : m.edges()) {
+    if (u == a || u == b || v == a || v == b) continue;
+    if (segments_cross(p[u], p[v], p[a], p[b])) {
+      if (constrained.count(ukey(u, v)))
+        fail("constraint " + std::to_string(a) + "-" + std::to_string(b) + " crosses constraint " +
+             std::to_string(u) + "-" + std::to_string(v));
+      crossing.emplace_back(u, v);
+    }
+  }
+  std::vector<std::pair<int, int>> made;
+  // Each pass over the list flips at least one edge of a crossing chain.
+  std::size_t stalled = 0;
+  while (!crossing.empty()) {
+    const auto [u, v] = crossing.front();
+    crossing.pop_front();
+    if (!m.flippable(u, v)) {
+      crossing.emplace_back(u, v);
+      if (++stalled > crossing.size() + 1)
+        fail("cannot recover constraint " + std::to_string(a) + "-" + std::to_string(b));
+      continue;
+    }
+    stalled = 0;
+    const auto [c, d] = m.flip(u, v);
+    if (c != a && c != b && d != a && d != b && segments_cross(p[c], p[d], p[a], p[b]))
+      crossing.emplace_back(c, d);
+    else
+      made.emplace_back(c, d);
+  }
+  if (!m.has_edge(a, b))
+    fail("constraint " + std::to_string(a) + "-" + std::to_string(b) + " runs through a point");
+  // Restore the Delaunay property among the new edges (Lawson), keeping a-b.
+  for (bool again = true; again;) {
+    again = false;
+    for (auto& e : made) {
+      if (ukey(e.first, e.second) == ukey(a, b) || constrained.count(ukey(e.first, e.second)))
+        continue;
+      if (!m.has_edge(e.first, e.second) || !m.should_flip(e.first, e.second)) continue;
+      e = m.flip(e.first, e.second);
+      again = true;
+    }
+  }
+}
+
+}  // namespace
+
+Faces bowyer_watson(const Points2& points) {
+  const int n = int(points.rows());
+  const std::vector<Vec2> p = with_enclosing_triangle(points);
+  std::vector<std::array<int, 3>> out;
+  for (const auto& t : bowyer_watson_enclosed(p))
+    if (t[0] < n && t[1] < n && t[2] < n) out.push_back(t);
   Faces f(out.size(), 3);
   for (std::size_t k = 0; k < out.size(); ++k) f.row(k) << out[k][0], out[k][1], out[k][2];
   return f;
@@ -109,25 +274,45 @@ bool point_in_polygon(const Points2& poly, const Vec2& q) {
 
 PieceTriangulation triangulate_piece(const std::string& piece, const Points2& boundary,
                                      const Points2& interior, const std::vector<VertexLock>& locks,
+                                     const std::vector<std::pair<int, int>>& segments,
                                      const TriangulateOptions& opts) {
   const int nb = int(boundary.rows()), ni = int(interior.rows());
   auto fail = [&](const std::string& what) {
     throw SolverError("garment piece " + piece + ": triangulation " + what);
   };
   if (nb < 3) fail("needs a boundary of at least 3 points");
+  for (int i = 0; i < ni; ++i)
+    if (!point_in_polygon(boundary, interior.row(i).transpose()))
+      fail("has interior point " + std::to_string(nb + i) + " outside the boundary");
   PieceTriangulation out;
   out.points.resize(nb + ni, 2);
   out.points << boundary, interior;
   out.boundary_count = nb;
-  const Faces all = bowyer_watson(out.points);
+  const int n = nb + ni;
+
+  // Bowyer-Watson, then the boundary edges and the given segments recovered.
+  const std::vector<Vec2> p = with_enclosing_triangle(out.points);
+  FlipMesh mesh(p, bowyer_watson_enclosed(p));
+  std::vector<std::pair<int, int>> constraints;
+  for (int i = 0; i < nb; ++i) constraints.emplace_back(i, (i + 1) % nb);
+  for (const auto& [a, b] : segments) {
+    if (a < 0 || b < 0 || a >= n || b >= n || a == b)
+      fail("has a segment " + std::to_string(a) + "-" + std::to_string(b) + " of no two points");
+    constraints.emplace_back(a, b);
+  }
+  std::unordered_map<std::uint64_t, char> constrained;
+  for (const auto& [a, b] : constraints) constrained[ukey(a, b)] = 1;
+  for (const auto& [a, b] : constraints) {
+    if (!mesh.has_edge(a, b)) ++out.recovered_edges;
+    recover_edge(mesh, p, a, b, constrained, fail);
+  }
+
   std::vector<std::array<int, 3>> kept;
-  for (int f = 0; f < all.rows(); ++f) {
-    const Vec2 c =
-        (out.points.row(all(f, 0)) + out.points.row(all(f, 1)) + out.points.row(all(f, 2)))
-            .transpose() /
-        3;
+  for (const auto& t : mesh.triangles()) {
+    if (t[0] >= n || t[1] >= n || t[2] >= n) continue;  // the enclosing triangle's
+    const Vec2 c = (p[t[0]] + p[t[1]] + p[t[2]]) / 3;
     if (point_in_polygon(boundary, c))
-      kept.push_back({all(f, 0), all(f, 1), all(f, 2)});
+      kept.push_back(t);
     else
       ++out.removed_outside;
   }
@@ -146,7 +331,7 @@ PieceTriangulation triangulate_piece(const std::string& piece, const Points2& bo
     const int a = i, b = (i + 1) % nb;
     if (!half.count({a, b}) || half.count({b, a}))
       fail("lost boundary edge " + std::to_string(a) + "-" + std::to_string(b) +
-           " (boundary too coarse for the interior points)");
+           " (the boundary crosses itself)");
   }
   for (const auto& [e, c] : half) {
     const bool is_boundary = (e.second == (e.first + 1) % nb) && e.first < nb && e.second < nb;

@@ -87,7 +87,7 @@ TEST(TriangulatePiece, smoothing_respects_locks) {
   locks[0] = VertexLock::fixed;
   locks[1] = VertexLock::vertical_only;
   const PieceTriangulation t =
-      triangulate_piece("L", l.boundary, l.interior, locks, {.smoothing_iterations = 5});
+      triangulate_piece("L", l.boundary, l.interior, locks, {}, {.smoothing_iterations = 5});
   const int nb = t.boundary_count;
   EXPECT_EQ(t.points.row(nb), l.interior.row(0));
   EXPECT_EQ(t.points(nb + 1, 0), l.interior(1, 0));
@@ -98,13 +98,104 @@ TEST(TriangulatePiece, smoothing_respects_locks) {
   EXPECT_GT(moved, 0.01);
 }
 
-TEST(TriangulatePiece, a_point_across_the_boundary_is_reported) {
+TEST(TriangulatePiece, a_point_outside_the_boundary_is_reported) {
   Points2 square(4, 2);
   square << 0, 0, 100, 0, 100, 100, 0, 100;
-  Points2 inside(1, 2);
-  inside << 50, -1;  // just outside the bottom edge: that edge is no longer Delaunay
+  Points2 outside(1, 2);
+  outside << 50, -1;
   EXPECT_TRUE(test::throws_with<SolverError>(
-      [&] { triangulate_piece("square", square, inside, {}); }, {"square", "lost boundary edge"}));
+      [&] { triangulate_piece("square", square, outside, {}); },
+      {"square", "interior point 4 outside the boundary"}));
+}
+
+double signed_area(const PieceTriangulation& t) {
+  double area = 0;
+  for (int f = 0; f < t.faces.rows(); ++f) {
+    const Vec2 a = t.points.row(t.faces(f, 0)), b = t.points.row(t.faces(f, 1)),
+               c = t.points.row(t.faces(f, 2));
+    area += 0.5 * ((b - a).x() * (c - a).y() - (b - a).y() * (c - a).x());
+  }
+  return area;
+}
+
+bool has_edge(const PieceTriangulation& t, int a, int b) {
+  for (int f = 0; f < t.faces.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int u = t.faces(f, k), v = t.faces(f, (k + 1) % 3);
+      if ((u == a && v == b) || (u == b && v == a)) return true;
+    }
+  return false;
+}
+
+TEST(TriangulatePiece, keeps_a_boundary_edge_an_interior_point_comes_close_to) {
+  // The bottom edge's diametral circle holds the interior point, so the plain
+  // Delaunay mesh has no bottom edge; edge recovery puts it back.
+  Points2 square(4, 2);
+  square << 0, 0, 100, 0, 100, 100, 0, 100;
+  Points2 inside(2, 2);
+  inside << 50, 0.5, 40, 60;
+  const Faces plain = bowyer_watson((Points2(6, 2) << square, inside).finished());
+  bool plain_has_bottom = false;
+  for (int f = 0; f < plain.rows(); ++f)
+    for (int k = 0; k < 3; ++k)
+      plain_has_bottom = plain_has_bottom ||
+                         (plain(f, k) == 0 && plain(f, (k + 1) % 3) == 1);
+  ASSERT_FALSE(plain_has_bottom);
+  const PieceTriangulation t = triangulate_piece("square", square, inside, {}, {}, {.smoothing_iterations = 0});
+  EXPECT_GE(t.recovered_edges, 1);
+  for (int i = 0; i < 4; ++i) EXPECT_TRUE(has_edge(t, i, (i + 1) % 4)) << "boundary edge " << i;
+  EXPECT_NEAR(signed_area(t), 100 * 100, 1e-6);
+}
+
+TEST(TriangulatePiece, no_triangle_crosses_a_segment_row) {
+  // A jittered grid with one straight row at y = 31 whose neighbouring points
+  // are joined by segments; the grid's rows next to it sit 0.4 mm away, so the
+  // plain Delaunay mesh has edges across it.
+  const LShape l;
+  std::vector<Vec2> in;
+  for (int i = 0; i < l.interior.rows(); ++i) {
+    const Vec2 q = l.interior.row(i).transpose();
+    if (std::abs(q.y() - 30) > 1 && std::abs(q.y() - 35) > 1) in.push_back(q);
+  }
+  const int first_row = int(in.size());
+  for (int x = 5; x < 30; x += 5) in.emplace_back(x, 31.0);
+  for (int x = 3; x < 30; x += 5) in.emplace_back(x + 0.3, 31.4 + 0.05 * (x % 3));
+  for (int x = 3; x < 30; x += 5) in.emplace_back(x + 0.2, 30.6 - 0.05 * (x % 4));
+  Points2 interior(in.size(), 2);
+  for (std::size_t i = 0; i < in.size(); ++i) interior.row(i) = in[i].transpose();
+  const int nb = int(l.boundary.rows());
+  std::vector<std::pair<int, int>> row;
+  for (int k = 0; k + 1 < 5; ++k) row.emplace_back(nb + first_row + k, nb + first_row + k + 1);
+  std::vector<VertexLock> locks(in.size(), VertexLock::free);
+  for (int k = 0; k < 5; ++k) locks[first_row + k] = VertexLock::fixed;
+  const PieceTriangulation t = triangulate_piece("L", l.boundary, interior, locks, row);
+  EXPECT_GE(t.recovered_edges, 1);
+  for (const auto& [a, b] : row) EXPECT_TRUE(has_edge(t, a, b)) << a << "-" << b;
+  // Inside the row's span every triangle lies on one side of it.
+  for (int f = 0; f < t.faces.rows(); ++f) {
+    bool above = false, below = false;
+    Vec2 c = Vec2::Zero();
+    for (int k = 0; k < 3; ++k) {
+      const Vec2 q = t.points.row(t.faces(f, k)).transpose();
+      above = above || q.y() > 31 + 1e-9;
+      below = below || q.y() < 31 - 1e-9;
+      c += q / 3;
+    }
+    if (c.x() > 5 && c.x() < 25) {
+      EXPECT_FALSE(above && below) << "triangle " << f << " crosses the row";
+    }
+  }
+  EXPECT_NEAR(signed_area(t), 60 * 60 - 30 * 30, 1e-6);
+}
+
+TEST(TriangulatePiece, crossing_segments_are_reported) {
+  Points2 square(4, 2);
+  square << 0, 0, 100, 0, 100, 100, 0, 100;
+  Points2 inside(4, 2);
+  inside << 20, 50, 80, 50, 50, 20, 50, 80;
+  EXPECT_TRUE(test::throws_with<SolverError>(
+      [&] { triangulate_piece("square", square, inside, {}, {{4, 5}, {6, 7}}); },
+      {"square", "crosses constraint"}));
 }
 
 }  // namespace
