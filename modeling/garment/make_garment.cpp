@@ -61,6 +61,8 @@ double mesh_slice_girth(const TriMesh& mesh, double z) {
 
 namespace {
 
+double cross2(const Vec2& a, const Vec2& b) { return a.x() * b.y() - a.y() * b.x(); }
+
 constexpr double kPi = std::numbers::pi;
 
 // ---------------------------------------------------------------------------
@@ -369,6 +371,19 @@ Surface build_surface(const BodyRings& R, const BodyTemplate& T, const Levels& L
     }
     S.grid = std::move(next);
   }
+  // Where the body's torso rings fold over one another (a man whose chest
+  // height lies above his axilla height, as on 1.4% of ANSUR II men), rows above
+  // the bust level sit at or under it. Cloth does not fold: each column's rows
+  // above the bust row are lifted to rise at least kMinRise over the row below.
+  // On other bodies every row already rises more, and nothing moves.
+  constexpr double kMinRise = 0.5;  // mm
+  int kb = -1;
+  for (int k = 0; k < int(rows.size()); ++k)
+    if (rows[k].locked && std::abs(rows[k].t - L.t_bust) < 1e-9) kb = k;
+  if (kb >= 0)
+    for (int j = 0; j < S.N; ++j)
+      for (int k = kb + 1; k < int(rows.size()); ++k)
+        S.grid[k][j].z() = std::max(S.grid[k][j].z(), S.grid[k - 1][j].z() + kMinRise);
   parameterize(S);
   (void)T;
   return S;
@@ -1188,8 +1203,8 @@ class GarmentBuilder {
     }
     Points2 interior(ipts.size(), 2);
     for (std::size_t i = 0; i < ipts.size(); ++i) interior.row(i) = ipts[i].transpose();
-    const PieceTriangulation tri =
-        triangulate_piece(spec.name, boundary, interior, locks, opts_.triangulate);
+    const PieceTriangulation tri = triangulate_piece(
+        spec.name, boundary, interior, locks, row_segments(boundary, interior), opts_.triangulate);
     P.param = tri.points;
     P.mesh.faces = tri.faces;
     P.mesh.vertices.resize(P.param.rows(), 3);
@@ -1291,6 +1306,46 @@ class GarmentBuilder {
     }
     finish_outline(bp);
     return P;
+  }
+
+  // The measurement rows (bust, waist, hip) as edges of the piece's mesh: each
+  // two neighbouring points of a row, where the segment between them lies inside
+  // the piece. Without them a triangle could span the bust row from a row the
+  // hanging cloth moved out, and the garment's girth there would grow.
+  std::vector<std::pair<int, int>> row_segments(const Points2& boundary,
+                                                const Points2& interior) const {
+    const int nb = int(boundary.rows()), n = nb + int(interior.rows());
+    auto at = [&](int i) -> Vec2 {
+      return i < nb ? Vec2(boundary.row(i).transpose()) : Vec2(interior.row(i - nb).transpose());
+    };
+    auto crosses_boundary = [&](const Vec2& a, const Vec2& b) {
+      for (int i = 0; i < nb; ++i) {
+        const Vec2 c = boundary.row(i).transpose(), d = boundary.row((i + 1) % nb).transpose();
+        const double o1 = cross2(b - a, c - a), o2 = cross2(b - a, d - a);
+        const double o3 = cross2(d - c, a - c), o4 = cross2(d - c, b - c);
+        if (((o1 > 0 && o2 < 0) || (o1 < 0 && o2 > 0)) &&
+            ((o3 > 0 && o4 < 0) || (o3 < 0 && o4 > 0)))
+          return true;
+      }
+      return false;
+    };
+    std::vector<std::pair<int, int>> out;
+    for (int k = 0; k < int(S_.V.size()); ++k) {
+      if (!S_.rows[k].locked) continue;
+      std::vector<int> on;
+      for (int i = 0; i < n; ++i)
+        if (std::abs(at(i).y() - S_.V[k]) < 1e-9) on.push_back(i);
+      std::sort(on.begin(), on.end(), [&](int a, int b) { return at(a).x() < at(b).x(); });
+      for (std::size_t i = 0; i + 1 < on.size(); ++i) {
+        const int a = on[i], b = on[i + 1];
+        if (a < nb && b < nb && (std::abs(a - b) == 1 || std::abs(a - b) == nb - 1)) continue;
+        const Vec2 pa = at(a), pb = at(b);
+        if ((pb - pa).norm() > 1.5 * S_.cs) continue;  // a gap in the row
+        if (!point_in_polygon(boundary, 0.5 * (pa + pb)) || crosses_boundary(pa, pb)) continue;
+        out.emplace_back(a, b);
+      }
+    }
+    return out;
   }
 
   // The vertices a dart's slit runs through, from its edge vertex on; empty when

@@ -262,6 +262,21 @@ TEST(MakeGarment, the_benchmarks_hardest_bodices_meet_the_flattening_limits) {
   }
 }
 
+TEST(MakeGarment, bust_girth_holds_where_the_chest_lies_above_the_armpit) {
+  // bench_garment's third man of seed 17: his chest height is 8.6 mm above his
+  // axilla height (so on 1.4% of ANSUR II men), so the torso rings between his
+  // bust level and his armpit fold back under the bust row. The cloth followed
+  // them down, the garment's slice at the bust level cut those rows too, and
+  // its bust girth came out 11.3 mm over body + ease.
+  const FeatureModel body =
+      synthesize_body(sample_people(builtin_population(), Sex::male, 5, 17)[2]).model;
+  const BodyMeasurement m = measure(body);
+  ASSERT_GT(m.values["bust_height"], m.values["axilla_height"]);
+  const Garment g = make_garment(body, {.type = GarmentType::bodice});
+  ASSERT_EQ(g.girths.size(), 2u);
+  for (const auto& c : g.girths) EXPECT_NEAR(c.garment, c.body + c.ease, 2.0) << c.level;
+}
+
 TEST(MakeGarment, sewn_seams_are_equal_on_the_patterns_within_1_mm) {
   const Garment& g = dress();
   EXPECT_GE(g.seams.size(), 10u);
