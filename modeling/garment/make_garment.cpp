@@ -237,6 +237,46 @@ void parameterize(Surface& S) {
   }
 }
 
+// Column j's heights from row kb up made to rise by at least kMinRise a row,
+// as close to the old ones as can be (see build_surface); row kb stays.
+void lift_column(std::vector<std::vector<Vec3>>& grid, int kb, int j) {
+  constexpr double kMinRise = 0.5;  // mm
+  const int n = int(grid.size());
+  bool folded = false;
+  for (int k = kb + 1; k < n; ++k) folded = folded || grid[k][j].z() < grid[k - 1][j].z() + kMinRise;
+  if (!folded) return;
+  // Pool adjacent violators; the first block (the bust row) weighs as if fixed.
+  struct Block { double sum, weight; int count; };
+  std::vector<Block> blocks;
+  for (int k = kb; k < n; ++k) {
+    const double w = k == kb ? 1e12 : 1.0;
+    blocks.push_back({w * grid[k][j].z(), w, 1});
+    while (blocks.size() >= 2) {
+      const Block& b = blocks.back();
+      const Block& a = blocks[blocks.size() - 2];
+      if (a.sum / a.weight < b.sum / b.weight) break;
+      const Block merged{a.sum + b.sum, a.weight + b.weight, a.count + b.count};
+      blocks.pop_back(), blocks.back() = merged;
+    }
+  }
+  std::vector<double> z;
+  for (const Block& b : blocks) z.insert(z.end(), b.count, b.sum / b.weight);
+  // Level runs spread to the next row that rises above the run's start.
+  for (int i = 1; i < int(z.size());) {
+    if (z[i] >= z[i - 1] + kMinRise) {
+      ++i;
+      continue;
+    }
+    int e = i;
+    while (e < int(z.size()) && z[e] < z[i - 1] + (e - i + 1) * kMinRise) ++e;
+    const double lo = z[i - 1];
+    const double hi = e < int(z.size()) ? z[e] : lo + (e - i + 1) * kMinRise;
+    for (int m = i; m < e; ++m) z[m] = lo + (hi - lo) * (m - i + 1) / (e - i + 1);
+    i = e;
+  }
+  for (int k = kb + 1; k < n; ++k) grid[k][j].z() = z[k - kb];
+}
+
 Surface build_surface(const BodyRings& R, const BodyTemplate& T, const Levels& L,
                       const GarmentOptions& opts) {
   const auto& torso = R.points[0];
@@ -352,7 +392,7 @@ Surface build_surface(const BodyRings& R, const BodyTemplate& T, const Levels& L
         if ((m - c).norm() > (S.grid[k][j].head<2>() - c).norm()) S.grid[k][j].head<2>() = m;
       }
     }
-  // Cloth has no creases where the body's rings meet: a few umbrella steps along
+  // Cloth has no creases where the body's rings meet: umbrella steps along
   // each column spread the bends over neighbouring rows (measurement rows stay).
   for (int it = 0; it < opts.surface_smoothing; ++it) {
     auto next = S.grid;
@@ -373,17 +413,16 @@ Surface build_surface(const BodyRings& R, const BodyTemplate& T, const Levels& L
   }
   // Where the body's torso rings fold over one another (a man whose chest
   // height lies above his axilla height, as on 1.4% of ANSUR II men), rows above
-  // the bust level sit at or under it. Cloth does not fold: each column's rows
-  // above the bust row are lifted to rise at least kMinRise over the row below.
-  // On other bodies every row already rises more, and nothing moves.
-  constexpr double kMinRise = 0.5;  // mm
+  // the bust level sit at or under it. Cloth does not fold, so such a column's
+  // heights above the bust row become the nearest rising sequence (isotonic
+  // regression, pool-adjacent-violators, the bust row held), and rows left level
+  // with their neighbours are spread evenly to the next that rises. On other
+  // bodies every column already rises at least kMinRise a row; nothing moves.
   int kb = -1;
   for (int k = 0; k < int(rows.size()); ++k)
     if (rows[k].locked && std::abs(rows[k].t - L.t_bust) < 1e-9) kb = k;
   if (kb >= 0)
-    for (int j = 0; j < S.N; ++j)
-      for (int k = kb + 1; k < int(rows.size()); ++k)
-        S.grid[k][j].z() = std::max(S.grid[k][j].z(), S.grid[k - 1][j].z() + kMinRise);
+    for (int j = 0; j < S.N; ++j) lift_column(S.grid, kb, j);
   parameterize(S);
   (void)T;
   return S;

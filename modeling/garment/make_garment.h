@@ -49,7 +49,7 @@ struct GarmentOptions {
   double yoke_back_level = 1.0;     ///< back yoke seam, the same between armpit and across-back
   bool centre_back_seam = true;     ///< the back yoke in two halves sewn at the centre back
   double skirt_length_mm = 0;       ///< waist to hem; 0: half-way between crotch and knee
-  int surface_smoothing = 10;       ///< umbrella steps along the cloth's columns (0: none)
+  int surface_smoothing = 20;       ///< umbrella steps along the cloth's columns (0: none)
   double strain_limit = 0.03;       ///< largest edge strain a pattern may have before a dart is cut
   double strain_rms_limit = 0.01;   ///< RMS edge strain a pattern may have before a dart is cut
   double area_change_limit = 0.01;  ///< area change a pattern may have before a dart is cut

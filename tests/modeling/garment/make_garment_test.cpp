@@ -5,11 +5,15 @@
 
 #include <algorithm>
 #include <map>
+#include <numbers>
 #include <set>
 #include <tuple>
 #include <vector>
 
+#include "modeling/body/build_mesh.h"
 #include "modeling/body/measure.h"
+#include "modeling/core/section_geometry.h"
+#include "modeling/garment/triangulate.h"
 #include "modeling/core/errors.h"
 #include "modeling/io/model_io.h"
 #include "tests/helpers.h"
@@ -275,6 +279,48 @@ TEST(MakeGarment, bust_girth_holds_where_the_chest_lies_above_the_armpit) {
   const Garment g = make_garment(body, {.type = GarmentType::bodice});
   ASSERT_EQ(g.girths.size(), 2u);
   for (const auto& c : g.girths) EXPECT_NEAR(c.garment, c.body + c.ease, 2.0) << c.level;
+}
+
+// Least distance of the garment's vertices between the crotch and the bust
+// level outside the convex hull of the body's slice at their height (negative:
+// inside), every `step`-th vertex.
+double least_clearance(const FeatureModel& body, const Garment& g, int step) {
+  const BodyRings rings = evaluate_rings(body, BodyTemplate::builtin());
+  double bust = 0;
+  for (const auto& c : g.girths)
+    if (c.level == "bust") bust = c.z;
+  const double crotch = measure(body).landmarks.at("crotch").z();
+  double least = 1e9;
+  const auto& V = g.stitched.vertices;
+  for (int v = 0; v < V.rows(); v += step) {
+    const double z = V(v, 2);
+    if (z < crotch || z > bust) continue;
+    const Points2 hull = convex_hull(torso_slice(rings, z));
+    const Vec2 q(V(v, 0), V(v, 1));
+    double d = 1e9;
+    for (int i = 0; i < hull.rows(); ++i) {
+      const Vec2 a = hull.row(i).transpose(), b = hull.row((i + 1) % hull.rows()).transpose();
+      const double t = std::clamp((q - a).dot(b - a) / (b - a).squaredNorm(), 0.0, 1.0);
+      d = std::min(d, (a + t * (b - a) - q).norm());
+    }
+    least = std::min(least, point_in_polygon(hull, q) ? -d : d);
+  }
+  return least;
+}
+
+TEST(MakeGarment, cloth_stays_outside_the_body_from_crotch_to_bust) {
+  // The umbrella smoothing along the columns (20 steps) pulls the cloth in
+  // over convex stretches (the belly, the seat); it may not reach into the
+  // body. On bench_garment's seed-3 bodies the least clearance is 3.9 mm; the
+  // limit is a tenth of the hip's ease gap r = R / (2 pi), 0.95 mm.
+  for (Sex sex : {Sex::female, Sex::male})
+    for (int i = 0; i < 5; i += 2) {
+      const FeatureModel body =
+          synthesize_body(sample_people(builtin_population(), sex, 5, 3)[i]).model;
+      const Garment g = make_garment(body, {.type = GarmentType::dress});
+      EXPECT_GE(least_clearance(body, g, 3), 0.1 * 60 / (2 * std::numbers::pi))
+          << (sex == Sex::female ? "woman " : "man ") << i;
+    }
 }
 
 TEST(MakeGarment, sewn_seams_are_equal_on_the_patterns_within_1_mm) {
