@@ -128,10 +128,15 @@ FlattenResult flatten_piece(const TriMesh& mesh, const Points2& initial, const F
           const Vec2 u = (out.uv.row(a) - out.uv.row(b)).transpose();
           S += w[f][e] * u * x.transpose();
         }
-        // The rotation closest to S (2 x 2 polar decomposition in closed form).
-        const double theta = std::atan2(S(1, 0) - S(0, 1), S(0, 0) + S(1, 1));
+        // The rotation closest to S (2 x 2 polar decomposition in closed form):
+        // the angle atan2(S10 - S01, S00 + S11), its cosine and sine taken by
+        // normalising that vector (no trigonometric calls).
+        const double c = S(0, 0) + S(1, 1), sn = S(1, 0) - S(0, 1), r = std::hypot(c, sn);
         Eigen::Matrix2d R;
-        R << std::cos(theta), -std::sin(theta), std::sin(theta), std::cos(theta);
+        if (r > 0)
+          R << c / r, -sn / r, sn / r, c / r;
+        else
+          R.setIdentity();
         rot[f] = R;
         for (int e = 0; e < 3; ++e) {
           const int a = mesh.faces(f, e), b = mesh.faces(f, (e + 1) % 3);

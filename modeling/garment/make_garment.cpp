@@ -3,14 +3,17 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <exception>
 #include <functional>
 #include <map>
 #include <numbers>
 #include <optional>
 #include <set>
+#include <thread>
 #include <unordered_map>
 
 #include "modeling/body/build_mesh.h"
@@ -578,7 +581,7 @@ class GarmentBuilder {
     }
     // A dress's skirt is sewn to the bodice panels: its waist in the same parts.
     if (skirt) skirt_specs(opts_.type == GarmentType::dress ? &*princess : nullptr, specs, seams);
-    for (const PieceSpec& spec : specs) g.pieces.push_back(build_piece(spec));
+    g.pieces = build_pieces(specs);
     auto seam = [&](const std::string& pa, const std::string& sa, const std::string& pb,
                     const std::string& sb) {
       g.seams.push_back({pa, sa, pb, sb, seg_len(g, pa, sa), seg_len(g, pb, sb)});
@@ -1168,7 +1171,7 @@ class GarmentBuilder {
       }
   }
 
-  GarmentPiece build_piece(const PieceSpec& spec) {
+  GarmentPiece build_piece(const PieceSpec& spec) const {
     BuiltPiece bp;
     GarmentPiece& P = bp.piece;
     P.name = spec.name;
@@ -1387,6 +1390,32 @@ class GarmentBuilder {
     return out;
   }
 
+  // Every piece, on opts_.jobs threads (the pieces are independent: each is
+  // triangulated, flattened and darted on its own). The first failing piece,
+  // in the specs' order, is the one reported.
+  std::vector<GarmentPiece> build_pieces(const std::vector<PieceSpec>& specs) const {
+    const int n = int(specs.size());
+    std::vector<GarmentPiece> out(n);
+    std::vector<std::exception_ptr> error(n);
+    std::atomic<int> next{0};
+    auto work = [&]() {
+      for (int i = next++; i < n; i = next++) try {
+          out[i] = build_piece(specs[i]);
+        } catch (...) {
+          error[i] = std::current_exception();
+        }
+    };
+    const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
+    const int threads = std::clamp(opts_.jobs > 0 ? opts_.jobs : int(hw), 1, std::max(n, 1));
+    std::vector<std::thread> pool;
+    for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+    work();
+    for (auto& t : pool) t.join();
+    for (const auto& e : error)
+      if (e) std::rethrow_exception(e);
+    return out;
+  }
+
   // The vertices a dart's slit runs through, from its edge vertex on; empty when
   // the piece has no edge vertex or no line of vertices there (then the dart
   // does not fit this body, e.g. a bust level above the garment's armhole).
@@ -1419,7 +1448,8 @@ class GarmentBuilder {
     return col;
   }
 
-  void cut_dart(BuiltPiece& bp, const PieceSpec::DartSpec& d, std::vector<std::string>& names) {
+  void cut_dart(BuiltPiece& bp, const PieceSpec::DartSpec& d,
+                std::vector<std::string>& names) const {
     GarmentPiece& P = bp.piece;
     const double tol = 1e-6 * S_.cs;
     const bool upward = d.v_apex > d.v_edge;
@@ -1522,7 +1552,7 @@ class GarmentBuilder {
   // vertex at least two grid spacings away from every apex in `tried`; false
   // when none fits. `apex_at` is where its (first) apex lies on the surface.
   bool auto_dart(BuiltPiece& bp, const PieceSpec& spec, std::vector<std::string>& names,
-                 const std::vector<Vec3>& tried, double depth_spacings, Vec3& apex_at) {
+                 const std::vector<Vec3>& tried, double depth_spacings, Vec3& apex_at) const {
     GarmentPiece& P = bp.piece;
     const int nv = int(P.mesh.vertices.rows());
     std::vector<char> on_boundary(nv, 0);  // ends of open edges (darts cut so far included)
@@ -1606,7 +1636,7 @@ class GarmentBuilder {
   // Cut the piece along the shortest path (in 3D) from a plain boundary vertex
   // (on one seam, not a corner, not a dart) through interior vertices to `apex`.
   bool cut_slit(BuiltPiece& bp, int apex, const std::string& name,
-                std::vector<std::string>& names) {
+                std::vector<std::string>& names) const {
     GarmentPiece& P = bp.piece;
     const int nv = int(P.mesh.vertices.rows()), nf = int(P.mesh.faces.rows());
     std::map<std::pair<int, int>, std::vector<int>> edge_faces;

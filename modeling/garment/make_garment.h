@@ -55,6 +55,7 @@ struct GarmentOptions {
   double area_change_limit = 0.01;  ///< area change a pattern may have before a dart is cut
   int max_auto_darts = 12;  ///< slits cut automatically towards the most strained vertex (pairs on
                             ///< symmetric pieces) when the planned darts are not enough
+  int jobs = 0;  ///< threads the pieces are built on (0: one per hardware thread)
   TriangulateOptions triangulate{};
   FlattenOptions flatten{};
 };

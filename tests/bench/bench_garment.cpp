@@ -2,9 +2,12 @@
 // (bodice, skirt, dress) with the default ease: garment girth against body girth
 // plus ease at bust, waist and hip, the length difference of every sewn seam in
 // 2D, the flattening strain and area change of every piece, and the time per
-// garment (body synthesis not included).
+// garment (body synthesis not included). --seeds runs several samples of bodies
+// in one go; --clearance also counts the garment's vertices (every third) that
+// lie inside the body's mesh (generalized winding number over its triangles).
 //
-//   build/tests/bench_garment [--per-sex N] [--seed S] [--verbose]
+//   build/tests/bench_garment [--per-sex N] [--seed S | --seeds S1,S2,...] [--clearance]
+//                             [--verbose]
 #include <fmt/core.h>
 
 #include <algorithm>
@@ -17,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "modeling/body/build_mesh.h"
 #include "modeling/garment/make_garment.h"
 #include "modeling/synth/population.h"
 #include "modeling/synth/synthesize_body.h"
@@ -29,57 +33,92 @@ double quantile(std::vector<double> v, double q) {
   std::sort(v.begin(), v.end());
   return v[std::min(v.size() - 1, std::size_t(q * double(v.size())))];
 }
+// Share of `cloth`'s vertices (every `step`-th) inside the closed mesh `body`:
+// |winding number| > 1/2 (solid angles of its triangles, Van Oosterom-Strackee).
+double share_inside(const TriMesh& body, const Points& cloth, int step) {
+  int inside = 0, total = 0;
+  for (int v = 0; v < cloth.rows(); v += step) {
+    const Vec3 p = cloth.row(v).transpose();
+    double w = 0;
+    for (int f = 0; f < body.faces.rows(); ++f) {
+      const Vec3 a = body.vertices.row(body.faces(f, 0)).transpose() - p,
+                 b = body.vertices.row(body.faces(f, 1)).transpose() - p,
+                 c = body.vertices.row(body.faces(f, 2)).transpose() - p;
+      const double la = a.norm(), lb = b.norm(), lc = c.norm();
+      w += 2 * std::atan2(a.dot(b.cross(c)),
+                          la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb);
+    }
+    inside += std::abs(w / (4 * M_PI)) > 0.5;
+    ++total;
+  }
+  return total ? double(inside) / total : 0;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
   int per_sex = 5;
-  unsigned seed = 3;
-  bool verbose = false;
+  unsigned first_seed = 3;
+  bool verbose = false, clearance = false;
+  std::vector<unsigned> seeds;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--per-sex") && i + 1 < argc)
       per_sex = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc)
-      seed = unsigned(std::atoi(argv[++i]));
+      first_seed = unsigned(std::atoi(argv[++i]));
+    else if (!std::strcmp(argv[i], "--seeds") && i + 1 < argc)
+      for (char* t = std::strtok(argv[++i], ","); t; t = std::strtok(nullptr, ","))
+        seeds.push_back(unsigned(std::atoi(t)));
     else if (!std::strcmp(argv[i], "--verbose"))
       verbose = true;
+    else if (!std::strcmp(argv[i], "--clearance"))
+      clearance = true;
   }
+  if (seeds.empty()) seeds.push_back(first_seed);
+  std::vector<double> inside;  // per bodice or dress: share of its vertices inside the body
+  int folded_pieces = 0;
   std::vector<double> girth_err, seam_err, rms, maxs, area, secs, cpu;
   int garments = 0, failed = 0, pieces_over = 0, pieces = 0;
   std::vector<std::pair<std::string, std::array<double, 3>>> piece_strain;
   std::map<std::string, int> darts;  // per piece name, summed over garments
-  for (Sex sex : {Sex::female, Sex::male}) {
-    const auto people = sample_people(builtin_population(), sex, per_sex, seed);
-    for (std::size_t i = 0; i < people.size(); ++i) {
-      const SynthesisResult body = synthesize_body(people[i]);
-      for (GarmentType type : {GarmentType::bodice, GarmentType::skirt, GarmentType::dress}) {
-        try {
-          const std::clock_t c0 = std::clock();
-          const Garment g = make_garment(body.model, {.type = type});
-          cpu.push_back(double(std::clock() - c0) / CLOCKS_PER_SEC);
-          ++garments;
-          secs.push_back(g.seconds);
-          for (const auto& c : g.girths) girth_err.push_back(std::abs(c.garment - c.body - c.ease));
-          for (const auto& s : g.seams) seam_err.push_back(std::abs(s.length_a - s.length_b));
-          for (const auto& p : g.pieces) {
-            // Recomputed here, edge by edge, from the piece's 3D mesh and its pattern.
-            const FlattenStrain st = flatten_strain(p.mesh, p.flat);
-            rms.push_back(st.rms), maxs.push_back(st.max), area.push_back(st.area_change);
-            ++pieces;
-            piece_strain.push_back({p.name, {st.rms, st.max, st.area_change}});
-            darts[p.name] += int(p.darts.size());
-            if (st.rms > 0.01 || st.max > 0.03 || st.area_change > 0.01) ++pieces_over;
+  for (unsigned seed : seeds)
+    for (Sex sex : {Sex::female, Sex::male}) {
+      const auto people = sample_people(builtin_population(), sex, per_sex, seed);
+      for (std::size_t i = 0; i < people.size(); ++i) {
+        const SynthesisResult body = synthesize_body(people[i]);
+        const TriMesh body_mesh = clearance ? build_mesh(body.model) : TriMesh{};
+        for (GarmentType type : {GarmentType::bodice, GarmentType::skirt, GarmentType::dress}) {
+          try {
+            const std::clock_t c0 = std::clock();
+            const Garment g = make_garment(body.model, {.type = type});
+            cpu.push_back(double(std::clock() - c0) / CLOCKS_PER_SEC);
+            ++garments;
+            secs.push_back(g.seconds);
+            for (const auto& c : g.girths)
+              girth_err.push_back(std::abs(c.garment - c.body - c.ease));
+            for (const auto& s : g.seams) seam_err.push_back(std::abs(s.length_a - s.length_b));
+            for (const auto& p : g.pieces) {
+              // Recomputed here, edge by edge, from the piece's 3D mesh and its pattern.
+              const FlattenStrain st = flatten_strain(p.mesh, p.flat);
+              rms.push_back(st.rms), maxs.push_back(st.max), area.push_back(st.area_change);
+              ++pieces;
+              piece_strain.push_back({p.name, {st.rms, st.max, st.area_change}});
+              darts[p.name] += int(p.darts.size());
+              if (st.rms > 0.01 || st.max > 0.03 || st.area_change > 0.01) ++pieces_over;
+              if (st.folded > 0) ++folded_pieces;
+            }
+            if (clearance && type != GarmentType::skirt)
+              inside.push_back(share_inside(body_mesh, g.stitched.vertices, 3));
+            if (verbose)
+              fmt::print("seed {} {} {} {}\n{}", seed, sex == Sex::female ? "female" : "male", i,
+                         to_string(type), g.brief_report());
+          } catch (const std::exception& e) {
+            ++failed;
+            fmt::print("seed {} {} {} {}: failed: {}\n", seed,
+                       sex == Sex::female ? "female" : "male", i, to_string(type), e.what());
           }
-          if (verbose)
-            fmt::print("{} {} {}\n{}", sex == Sex::female ? "female" : "male", i, to_string(type),
-                       g.brief_report());
-        } catch (const std::exception& e) {
-          ++failed;
-          fmt::print("{} {} {}: failed: {}\n", sex == Sex::female ? "female" : "male", i,
-                     to_string(type), e.what());
         }
       }
     }
-  }
   fmt::print("garments: {} made, {} failed\n", garments, failed);
   fmt::print("girth |garment - (body + ease)|: median {:.3f} mm, max {:.3f} mm\n",
              quantile(girth_err, 0.5),
@@ -102,6 +141,12 @@ int main(int argc, char** argv) {
   fmt::print("area change per piece: median {:.2f}%, max {:.2f}%\n", 100 * quantile(area, 0.5),
              area.empty() ? NAN : 100 * *std::max_element(area.begin(), area.end()));
   fmt::print("pieces over a limit (rms 1%, max 3%, area 1%): {} of {}\n", pieces_over, pieces);
+  fmt::print("pieces with folded triangles: {} of {}\n", folded_pieces, pieces);
+  if (clearance)
+    fmt::print("bodice vertices inside the body mesh: median {:.1f}%, max {:.1f}% ({} garments)\n",
+               100 * quantile(inside, 0.5),
+               inside.empty() ? NAN : 100 * *std::max_element(inside.begin(), inside.end()),
+               inside.size());
   fmt::print(
       "time per garment: median {:.3f} s, max {:.3f} s wall; median {:.3f} s, max {:.3f} s CPU\n",
       quantile(secs, 0.5), secs.empty() ? NAN : *std::max_element(secs.begin(), secs.end()),
