@@ -246,10 +246,14 @@ void lift_column(std::vector<std::vector<Vec3>>& grid, int kb, int j) {
   constexpr double kMinRise = 0.5;  // mm
   const int n = int(grid.size());
   bool folded = false;
-  for (int k = kb + 1; k < n; ++k) folded = folded || grid[k][j].z() < grid[k - 1][j].z() + kMinRise;
+  for (int k = kb + 1; k < n; ++k)
+    folded = folded || grid[k][j].z() < grid[k - 1][j].z() + kMinRise;
   if (!folded) return;
   // Pool adjacent violators; the first block (the bust row) weighs as if fixed.
-  struct Block { double sum, weight; int count; };
+  struct Block {
+    double sum, weight;
+    int count;
+  };
   std::vector<Block> blocks;
   for (int k = kb; k < n; ++k) {
     const double w = k == kb ? 1e12 : 1.0;

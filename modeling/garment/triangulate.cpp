@@ -115,7 +115,9 @@ std::vector<Vec2> with_enclosing_triangle(const Points2& points) {
   return p;
 }
 
-std::uint64_t key(int a, int b) { return (std::uint64_t(std::uint32_t(a)) << 32) | std::uint32_t(b); }
+std::uint64_t key(int a, int b) {
+  return (std::uint64_t(std::uint32_t(a)) << 32) | std::uint32_t(b);
+}
 std::uint64_t ukey(int a, int b) { return key(std::min(a, b), std::max(a, b)); }
 
 // A triangulation with its directed edges indexed, for edge flips.

@@ -12,9 +12,9 @@
 
 #include "modeling/body/build_mesh.h"
 #include "modeling/body/measure.h"
+#include "modeling/core/errors.h"
 #include "modeling/core/section_geometry.h"
 #include "modeling/garment/triangulate.h"
-#include "modeling/core/errors.h"
 #include "modeling/io/model_io.h"
 #include "tests/helpers.h"
 #include "tests/modeling/garment/garment_fixture.h"

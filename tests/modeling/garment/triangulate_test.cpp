@@ -103,9 +103,9 @@ TEST(TriangulatePiece, a_point_outside_the_boundary_is_reported) {
   square << 0, 0, 100, 0, 100, 100, 0, 100;
   Points2 outside(1, 2);
   outside << 50, -1;
-  EXPECT_TRUE(test::throws_with<SolverError>(
-      [&] { triangulate_piece("square", square, outside, {}); },
-      {"square", "interior point 4 outside the boundary"}));
+  EXPECT_TRUE(
+      test::throws_with<SolverError>([&] { triangulate_piece("square", square, outside, {}); },
+                                     {"square", "interior point 4 outside the boundary"}));
 }
 
 double signed_area(const PieceTriangulation& t) {
@@ -138,10 +138,10 @@ TEST(TriangulatePiece, keeps_a_boundary_edge_an_interior_point_comes_close_to) {
   bool plain_has_bottom = false;
   for (int f = 0; f < plain.rows(); ++f)
     for (int k = 0; k < 3; ++k)
-      plain_has_bottom = plain_has_bottom ||
-                         (plain(f, k) == 0 && plain(f, (k + 1) % 3) == 1);
+      plain_has_bottom = plain_has_bottom || (plain(f, k) == 0 && plain(f, (k + 1) % 3) == 1);
   ASSERT_FALSE(plain_has_bottom);
-  const PieceTriangulation t = triangulate_piece("square", square, inside, {}, {}, {.smoothing_iterations = 0});
+  const PieceTriangulation t =
+      triangulate_piece("square", square, inside, {}, {}, {.smoothing_iterations = 0});
   EXPECT_GE(t.recovered_edges, 1);
   for (int i = 0; i < 4; ++i) EXPECT_TRUE(has_edge(t, i, (i + 1) % 4)) << "boundary edge " << i;
   EXPECT_NEAR(signed_area(t), 100 * 100, 1e-6);
@@ -194,7 +194,9 @@ TEST(TriangulatePiece, crossing_segments_are_reported) {
   Points2 inside(4, 2);
   inside << 20, 50, 80, 50, 50, 20, 50, 80;
   EXPECT_TRUE(test::throws_with<SolverError>(
-      [&] { triangulate_piece("square", square, inside, {}, {{4, 5}, {6, 7}}); },
+      [&] {
+        triangulate_piece("square", square, inside, {}, {{4, 5}, {6, 7}});
+      },
       {"square", "crosses constraint"}));
 }
 
