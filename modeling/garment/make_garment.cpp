@@ -64,8 +64,6 @@ double mesh_slice_girth(const TriMesh& mesh, double z) {
 
 namespace {
 
-double cross2(const Vec2& a, const Vec2& b) { return a.x() * b.y() - a.y() * b.x(); }
-
 constexpr double kPi = std::numbers::pi;
 
 // ---------------------------------------------------------------------------
@@ -1365,14 +1363,10 @@ class GarmentBuilder {
       return i < nb ? Vec2(boundary.row(i).transpose()) : Vec2(interior.row(i - nb).transpose());
     };
     auto crosses_boundary = [&](const Vec2& a, const Vec2& b) {
-      for (int i = 0; i < nb; ++i) {
-        const Vec2 c = boundary.row(i).transpose(), d = boundary.row((i + 1) % nb).transpose();
-        const double o1 = cross2(b - a, c - a), o2 = cross2(b - a, d - a);
-        const double o3 = cross2(d - c, a - c), o4 = cross2(d - c, b - c);
-        if (((o1 > 0 && o2 < 0) || (o1 < 0 && o2 > 0)) &&
-            ((o3 > 0 && o4 < 0) || (o3 < 0 && o4 > 0)))
+      for (int i = 0; i < nb; ++i)
+        if (segments_cross(a, b, boundary.row(i).transpose(),
+                           boundary.row((i + 1) % nb).transpose()))
           return true;
-      }
       return false;
     };
     std::vector<std::pair<int, int>> out;

@@ -27,13 +27,6 @@ double in_circle(const Vec2& a, const Vec2& b, const Vec2& c, const Vec2& d) {
          cd.squaredNorm() * (ad.x() * bd.y() - bd.x() * ad.y());
 }
 
-// True when the open segments pq and ab cross at one point inside both.
-bool segments_cross(const Vec2& p, const Vec2& q, const Vec2& a, const Vec2& b) {
-  const double o1 = orient(p, q, a), o2 = orient(p, q, b);
-  const double o3 = orient(a, b, p), o4 = orient(a, b, q);
-  return ((o1 > 0 && o2 < 0) || (o1 < 0 && o2 > 0)) && ((o3 > 0 && o4 < 0) || (o3 < 0 && o4 > 0));
-}
-
 struct Tri {
   std::array<int, 3> v;
   Vec2 centre;
@@ -259,6 +252,12 @@ Faces bowyer_watson(const Points2& points) {
   Faces f(out.size(), 3);
   for (std::size_t k = 0; k < out.size(); ++k) f.row(k) << out[k][0], out[k][1], out[k][2];
   return f;
+}
+
+bool segments_cross(const Vec2& p, const Vec2& q, const Vec2& a, const Vec2& b) {
+  const double o1 = orient(p, q, a), o2 = orient(p, q, b);
+  const double o3 = orient(a, b, p), o4 = orient(a, b, q);
+  return ((o1 > 0 && o2 < 0) || (o1 < 0 && o2 > 0)) && ((o3 > 0 && o4 < 0) || (o3 < 0 && o4 > 0));
 }
 
 bool point_in_polygon(const Points2& poly, const Vec2& q) {

@@ -55,6 +55,10 @@ PieceTriangulation triangulate_piece(const std::string& piece, const Points2& bo
                                      const std::vector<std::pair<int, int>>& segments = {},
                                      const TriangulateOptions& opts = {});
 
+/// True when the open segments pq and ab cross at one point inside both
+/// (touching or collinear segments do not cross).
+bool segments_cross(const Vec2& p, const Vec2& q, const Vec2& a, const Vec2& b);
+
 /// True when p lies inside the closed polygon (#B by 2), by the crossing rule.
 bool point_in_polygon(const Points2& polygon, const Vec2& p);
 
