@@ -8,6 +8,7 @@
 #include <map>
 #include <set>
 #include <unordered_map>
+#include <unordered_set>
 
 #include "modeling/core/errors.h"
 
@@ -121,6 +122,7 @@ class FlipMesh {
     for (int f = 0; f < int(t_.size()); ++f) index(f);
   }
   const std::vector<std::array<int, 3>>& triangles() const { return t_; }
+  const Vec2& point(int i) const { return p_[i]; }
   bool has_edge(int a, int b) const { return owner_.count(key(a, b)) || owner_.count(key(b, a)); }
 
   // The undirected edges, each once.
@@ -194,13 +196,16 @@ class FlipMesh {
 // wherever no constraint forbids it. \throw SolverError (through `fail`) when a
 // constraint crosses another or runs through a point.
 template <class Fail>
-void recover_edge(FlipMesh& m, const std::vector<Vec2>& p, int a, int b,
-                  const std::unordered_map<std::uint64_t, char>& constrained, Fail&& fail) {
+void recover_edge(FlipMesh& m, int a, int b, const std::unordered_set<std::uint64_t>& constrained,
+                  Fail&& fail) {
   if (m.has_edge(a, b)) return;
+  auto cross_ab = [&](int u, int v) {
+    return segments_cross(m.point(u), m.point(v), m.point(a), m.point(b));
+  };
   std::deque<std::pair<int, int>> crossing;
   for (const auto& [u, v] : m.edges()) {
     if (u == a || u == b || v == a || v == b) continue;
-    if (segments_cross(p[u], p[v], p[a], p[b])) {
+    if (cross_ab(u, v)) {
       if (constrained.count(ukey(u, v)))
         fail("constraint " + std::to_string(a) + "-" + std::to_string(b) + " crosses constraint " +
              std::to_string(u) + "-" + std::to_string(v));
@@ -221,7 +226,7 @@ void recover_edge(FlipMesh& m, const std::vector<Vec2>& p, int a, int b,
     }
     stalled = 0;
     const auto [c, d] = m.flip(u, v);
-    if (c != a && c != b && d != a && d != b && segments_cross(p[c], p[d], p[a], p[b]))
+    if (c != a && c != b && d != a && d != b && cross_ab(c, d))
       crossing.emplace_back(c, d);
     else
       made.emplace_back(c, d);
@@ -301,11 +306,11 @@ PieceTriangulation triangulate_piece(const std::string& piece, const Points2& bo
       fail("has a segment " + std::to_string(a) + "-" + std::to_string(b) + " of no two points");
     constraints.emplace_back(a, b);
   }
-  std::unordered_map<std::uint64_t, char> constrained;
-  for (const auto& [a, b] : constraints) constrained[ukey(a, b)] = 1;
+  std::unordered_set<std::uint64_t> constrained;
+  for (const auto& [a, b] : constraints) constrained.insert(ukey(a, b));
   for (const auto& [a, b] : constraints) {
     if (!mesh.has_edge(a, b)) ++out.recovered_edges;
-    recover_edge(mesh, p, a, b, constrained, fail);
+    recover_edge(mesh, a, b, constrained, fail);
   }
 
   std::vector<std::array<int, 3>> kept;
