@@ -692,10 +692,18 @@ class GarmentBuilder {
     for (int j = 0; j < S_.N; ++j) {
       const int ky = (j >= S_.Q && j <= 3 * S_.Q) ? yoke_k_back_ : yoke_k_front_;
       if (ky <= kb + 1) continue;
+      // Distances from centres on the straight line between the bust row's
+      // centre and the yoke row's: the centres of the tilted rings in between
+      // can jump (by 2-3 mm a row where the rings crowd under the armpit), and
+      // a profile against them hides the step the cloth must bridge.
+      const double zb = S_.grid[kb][j].z(), zy = S_.grid[ky][j].z();
       std::vector<double> z, d;
+      std::vector<Vec2> cl;
       for (int k = kb; k <= ky; ++k) {
         z.push_back(S_.grid[k][j].z());
-        d.push_back((S_.grid[k][j].head<2>() - centre[k]).norm());
+        const double s = std::clamp((z.back() - zb) / std::max(zy - zb, 1e-9), 0.0, 1.0);
+        cl.push_back(centre[kb] + s * (centre[ky] - centre[kb]));
+        d.push_back((S_.grid[k][j].head<2>() - cl.back()).norm());
       }
       bool monotone = true;
       for (std::size_t i = 1; i < z.size(); ++i) monotone = monotone && z[i] > z[i - 1];
@@ -719,7 +727,7 @@ class GarmentBuilder {
           const double target = d[a] + (d[b] - d[a]) * (z[i] - z[a]) / (z[b] - z[a]);
           if (target <= d[i] || d[i] < 1e-9) continue;
           Vec3& p = S_.grid[kb + i][j];
-          const Vec2 c = centre[kb + i];
+          const Vec2 c = cl[i];
           p.head<2>() = c + (p.head<2>() - c) * (target / d[i]);
         }
     }
@@ -1213,14 +1221,35 @@ class GarmentBuilder {
     // The parameter plane shrinks to under half its width in 3D near the front
     // neck, so an interior point is also kept 0.4 grid spacings from the
     // boundary on the surface: nearer, it makes 1-2 mm edges whose strain no
-    // dart relieves (5% on one woman's front yoke).
+    // dart relieves (5% on one woman's front yoke). A measurement row keeps its
+    // points by that rule: a side bust dart runs along the bust row, and where
+    // the armhole passes 2 mm over it (bust level at the axilla) the sheared
+    // surface brings the armhole within 3 mm in 3D of points 9 mm off in the
+    // plane, and the dart's line would break.
     constexpr double kClearance3d = 0.4;
     const double keep3 = kClearance3d * S_.cs;
     std::vector<Vec3> b3;
     b3.reserve(bpts.size());
     for (const Vec2& q : bpts) b3.push_back(S_.at(q.x(), q.y()));
     const int j0 = int(std::floor(spec.u_lo / S_.cs)), j1 = int(std::ceil(spec.u_hi / S_.cs));
+    // Rows crowd where the body's rings fold or meet under the armpit (1-2 mm
+    // apart in V); such a row's points make millimetre edges, so a row closer
+    // than kRowGap spacings to a row already used gives no interior points.
+    std::vector<char> use_row(S_.V.size(), 0);
+    {
+      const double gap = kRowGap * opts_.grid_spacing_mm;
+      std::vector<double> used;
+      for (int k = 0; k < int(S_.V.size()); ++k)
+        if (S_.rows[k].locked) use_row[k] = 1, used.push_back(S_.V[k]);
+      for (int k = 0; k < int(S_.V.size()); ++k) {
+        if (use_row[k]) continue;
+        bool ok = true;
+        for (double v : used) ok = ok && std::abs(v - S_.V[k]) >= gap;
+        if (ok) use_row[k] = 1, used.push_back(S_.V[k]);
+      }
+    }
     for (int k = 0; k < int(S_.V.size()); ++k) {
+      if (!use_row[k]) continue;
       if (S_.V[k] < spec.v_lo - 1 || S_.V[k] > spec.v_hi + 1) continue;
       const double dv = k + 1 < int(S_.V.size()) ? S_.V[k + 1] - S_.V[k] : S_.V[k] - S_.V[k - 1];
       for (int j = j0; j <= j1; ++j) {
@@ -1234,7 +1263,7 @@ class GarmentBuilder {
         const Vec3 x = S_.at(p.x(), p.y());
         bool near = false;
         for (std::size_t i = 0; i < bpts.size(); ++i)
-          if ((bpts[i] - p).norm() < keep || (b3[i] - x).norm() < keep3) {
+          if ((bpts[i] - p).norm() < keep || (!S_.rows[k].locked && (b3[i] - x).norm() < keep3)) {
             near = true;
             break;
           }
@@ -1535,6 +1564,7 @@ class GarmentBuilder {
     return sum;
   }
 
+  static constexpr double kRowGap = 0.25;   // rows closer than this (spacings) give no points
   static constexpr int kAutoDartTries = 5;  // regions tried for one automatic dart
   static constexpr int kNearDartTries = 3;  // then regions nearer the edge (shorter darts)
 

@@ -266,6 +266,30 @@ TEST(MakeGarment, the_benchmarks_hardest_bodices_meet_the_flattening_limits) {
   }
 }
 
+TEST(MakeGarment, side_panels_meet_the_limits_where_the_bust_lies_at_the_armpit) {
+  // Two of bench_garment's held-out women: seed 41's first has her bust level
+  // within 2 mm of her axilla, seed 31's fifth has it above. Their side fronts
+  // were at 7.9% and 4.8% largest strain: the side bust dart found no line
+  // along the bust row (the armhole passes just over it), the tilted rows
+  // above hid a step from the cloth hung from the yoke, and rows 1-2 mm apart
+  // made millimetre edges.
+  const std::vector<std::tuple<unsigned, int>> bodies{{41, 0}, {31, 4}};
+  for (const auto& [seed, i] : bodies) {
+    const FeatureModel body =
+        synthesize_body(sample_people(builtin_population(), Sex::female, 5, seed)[i]).model;
+    const BodyMeasurement m = measure(body);
+    ASSERT_GT(m.values["bust_height"], m.values["axilla_height"] - 10) << seed;
+    const Garment g = make_garment(body, {.type = GarmentType::bodice});
+    const std::string what = fmt::format("seed {} woman {} bodice", seed, i);
+    expect_flattening_limits(g, what);
+    for (const auto& p : g.pieces)
+      if (p.name.rfind("front_side", 0) == 0)
+        EXPECT_TRUE(std::any_of(p.darts.begin(), p.darts.end(),
+                                [](const Dart& d) { return d.name == "dart_side"; }))
+            << what << ": " << p.name << " has no side bust dart";
+  }
+}
+
 TEST(MakeGarment, bust_girth_holds_where_the_chest_lies_above_the_armpit) {
   // bench_garment's third man of seed 17: his chest height is 8.6 mm above his
   // axilla height (so on 1.4% of ANSUR II men), so the torso rings between his
