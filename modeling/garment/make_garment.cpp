@@ -319,12 +319,6 @@ Surface build_surface(const BodyRings& R, const BodyTemplate& T, const Levels& L
     });
     rows.push_back({tl, 0, true, true});
   }
-  // Below the crotch (a skirt's hem): straight rows under the hip.
-  const double z0 = mean_z(torso[0]);
-  if (L.hem < z0 - 1) {
-    const int n = std::max(1, int(std::ceil((z0 - L.hem) / h)));
-    for (int i = 1; i <= n; ++i) rows.push_back({-double(i) / n, z0 - (z0 - L.hem) * i / n});
-  }
   std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.t < b.t; });
   // Rows tied to the measurement levels must not be dropped again; merge duplicates.
   std::vector<Row> uniq;
@@ -336,6 +330,70 @@ Surface build_surface(const BodyRings& R, const BodyTemplate& T, const Levels& L
     uniq.push_back(row);
   }
   rows = uniq;
+  // Below the bust the rows are horizontal slices, so they must rise with t.
+  // The torso's lowest rings can fold (seed 71's first man: the crotch ring's
+  // mean height is 25 mm over the next ring's and 8 mm over his hip level), and
+  // rows following them would cross the hip row: the skirt's slice at the hip
+  // cut three rows (2.4 mm over body + ease) and its pieces folded (17% strain).
+  // Between two measurement rows, a row stays only where it lies between them
+  // and over the row kept before it; under the lowest, only where it lies under
+  // the row kept above it.
+  {
+    auto ring_z = [&](double t) {
+      const int r = std::min(int(std::floor(t)), top - 1);
+      const double f = t - r;
+      return (1 - f) * mean_z(torso[r]) + f * mean_z(torso[r + 1]);
+    };
+    constexpr double kMinRise = 0.5;  // mm
+    std::vector<char> keep(rows.size(), 1);
+    int first_locked = -1;
+    for (int k = 0; k < int(rows.size()) && rows[k].t < L.t_bust + 1e-9; ++k)
+      if (rows[k].locked) {
+        if (first_locked < 0) first_locked = k;
+        const int next = [&] {
+          for (int m = k + 1; m < int(rows.size()); ++m)
+            if (rows[m].locked) return m;
+          return -1;
+        }();
+        if (next < 0 || rows[next].t > L.t_bust + 1e-9) break;
+        const double z_hi = ring_z(rows[next].t);
+        double last = ring_z(rows[k].t);
+        for (int m = k + 1; m < next; ++m) {
+          const double z = ring_z(rows[m].t);
+          if (z > last + kMinRise && z < z_hi - kMinRise)
+            last = z;
+          else
+            keep[m] = 0;
+        }
+      }
+    if (first_locked >= 0) {
+      double last = ring_z(rows[first_locked].t);
+      for (int m = first_locked - 1; m >= 0; --m) {
+        const double z = ring_z(rows[m].t);
+        if (z < last - kMinRise)
+          last = z;
+        else
+          keep[m] = 0;
+      }
+    }
+    std::vector<Row> kept_rows;
+    for (std::size_t k = 0; k < rows.size(); ++k)
+      if (keep[k]) kept_rows.push_back(rows[k]);
+    rows = std::move(kept_rows);
+  }
+  // Below the crotch (a skirt's hem): straight rows under the hip, from the
+  // lowest row kept.
+  const double z0 = std::min(mean_z(torso[0]), [&] {
+    const int r = std::min(int(std::floor(rows.front().t)), top - 1);
+    const double f = rows.front().t - r;
+    return (1 - f) * mean_z(torso[r]) + f * mean_z(torso[r + 1]);
+  }());
+  if (L.hem < z0 - 1) {
+    const int n = std::max(1, int(std::ceil((z0 - L.hem) / h)));
+    std::vector<Row> below;
+    for (int i = n; i >= 1; --i) below.push_back({-double(i) / n, z0 - (z0 - L.hem) * i / n});
+    rows.insert(rows.begin(), below.begin(), below.end());
+  }
 
   const Points2 hip_slice = torso_slice(R, L.hip);
   const Vec2 hip_centre = hip_slice.colwise().mean().transpose();

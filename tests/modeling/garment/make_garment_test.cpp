@@ -290,6 +290,19 @@ TEST(MakeGarment, side_panels_meet_the_limits_where_the_bust_lies_at_the_armpit)
   }
 }
 
+TEST(MakeGarment, skirt_holds_where_the_torsos_lowest_rings_fold) {
+  // Seed 71's first man (a third set of bench seeds): his torso's crotch ring
+  // lies 25 mm over the next ring and 8 mm over his hip level. Rows following
+  // the rings crossed the hip row: the skirt's hip girth came out 2.4 mm over
+  // body + ease and its front piece had 17% largest strain.
+  const FeatureModel body =
+      synthesize_body(sample_people(builtin_population(), Sex::male, 5, 71)[0]).model;
+  const Garment g = make_garment(body, {.type = GarmentType::skirt});
+  ASSERT_EQ(g.girths.size(), 2u);
+  for (const auto& c : g.girths) EXPECT_NEAR(c.garment, c.body + c.ease, 2.0) << c.level;
+  expect_flattening_limits(g, "seed 71 man 0 skirt");
+}
+
 TEST(MakeGarment, bust_girth_holds_where_the_chest_lies_above_the_armpit) {
   // bench_garment's third man of seed 17: his chest height is 8.6 mm above his
   // axilla height (so on 1.4% of ANSUR II men), so the torso rings between his
