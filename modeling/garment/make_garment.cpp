@@ -1239,7 +1239,7 @@ class GarmentBuilder {
       }
   }
 
-  GarmentPiece build_piece(const PieceSpec& spec) const {
+  GarmentPiece build_piece(const PieceSpec& spec, const FlattenOptions& flatten) const {
     BuiltPiece bp;
     GarmentPiece& P = bp.piece;
     P.name = spec.name;
@@ -1363,7 +1363,7 @@ class GarmentBuilder {
         if (!c.edges.empty()) lengths.push_back(std::move(c));
       }
       const FlattenResult fr = flatten_piece(
-          P.mesh, P.flat.rows() == P.param.rows() ? P.flat : P.param, opts_.flatten, lengths);
+          P.mesh, P.flat.rows() == P.param.rows() ? P.flat : P.param, flatten, lengths);
       P.flat = fr.uv;
       P.strain = fr.strain;
     };
@@ -1485,7 +1485,25 @@ class GarmentBuilder {
     std::atomic<int> next{0};
     auto work = [&]() {
       for (int i = next++; i < n; i = next++) try {
-          out[i] = build_piece(specs[i]);
+          out[i] = build_piece(specs[i], opts_.flatten);
+          // The darts a piece gets depend on its first flattenings, so a piece
+          // left over a limit (or with folded triangles) is built again with
+          // other numbers of minimax rounds, and the pattern least over the
+          // limits is kept. Any one number for all pieces is worse: 5 rounds
+          // put 36 of 6,240 pieces of 24 bench seeds over a limit instead of
+          // 10; as a retry, 0.
+          // Folded triangles count first (a pattern that overlaps itself).
+          auto worse = [&](const FlattenStrain& a, const FlattenStrain& b) {
+            return std::pair(a.folded, limit_excess(a)) > std::pair(b.folded, limit_excess(b));
+          };
+          for (int rounds : kRetryMinimaxRounds) {
+            if (limit_excess(out[i].strain) <= 0 && out[i].strain.folded == 0) break;
+            if (rounds == opts_.flatten.minimax_rounds) continue;
+            FlattenOptions again = opts_.flatten;
+            again.minimax_rounds = rounds;
+            GarmentPiece other = build_piece(specs[i], again);
+            if (worse(out[i].strain, other.strain)) out[i] = std::move(other);
+          }
         } catch (...) {
           error[i] = std::current_exception();
         }
@@ -1622,6 +1640,7 @@ class GarmentBuilder {
     return sum;
   }
 
+  static constexpr int kRetryMinimaxRounds[] = {5, 4};  // see build_pieces
   static constexpr double kRowGap = 0.25;   // rows closer than this (spacings) give no points
   static constexpr int kAutoDartTries = 5;  // regions tried for one automatic dart
   static constexpr int kNearDartTries = 3;  // then regions nearer the edge (shorter darts)

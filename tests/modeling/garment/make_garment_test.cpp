@@ -303,6 +303,24 @@ TEST(MakeGarment, skirt_holds_where_the_torsos_lowest_rings_fold) {
   expect_flattening_limits(g, "seed 71 man 0 skirt");
 }
 
+TEST(MakeGarment, a_piece_left_over_a_limit_is_built_again) {
+  // bench_garment bodies whose pieces ended over a limit with the default
+  // three minimax rounds, and met them built again with five or four: seed
+  // 61's fifth man's back centre (RMS 1.09%, 3.6%), seed 53's fourth woman's
+  // front centre (3.6%), seed 89's fourth woman's skirt back (RMS 1.11%).
+  const std::vector<std::tuple<unsigned, Sex, int, GarmentType>> bodies{
+      {61, Sex::male, 4, GarmentType::bodice},
+      {53, Sex::female, 3, GarmentType::bodice},
+      {89, Sex::female, 3, GarmentType::skirt}};
+  for (const auto& [seed, sex, i, type] : bodies) {
+    const FeatureModel body =
+        synthesize_body(sample_people(builtin_population(), sex, 5, seed)[i]).model;
+    expect_flattening_limits(make_garment(body, {.type = type}),
+                             fmt::format("seed {} {} {} {}", seed,
+                                         sex == Sex::male ? "man" : "woman", i, to_string(type)));
+  }
+}
+
 TEST(MakeGarment, bust_girth_holds_where_the_chest_lies_above_the_armpit) {
   // bench_garment's third man of seed 17: his chest height is 8.6 mm above his
   // axilla height (so on 1.4% of ANSUR II men), so the torso rings between his
