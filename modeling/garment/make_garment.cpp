@@ -338,37 +338,32 @@ Surface build_surface(const BodyRings& R, const BodyTemplate& T, const Levels& L
   // Between two measurement rows, a row stays only where it lies between them
   // and over the row kept before it; under the lowest, only where it lies under
   // the row kept above it.
+  // Mean height of the torso between its rings (rows' t >= 0).
+  auto ring_z = [&](double t) {
+    const int r = std::min(int(std::floor(t)), top - 1);
+    const double f = t - r;
+    return (1 - f) * mean_z(torso[r]) + f * mean_z(torso[r + 1]);
+  };
   {
-    auto ring_z = [&](double t) {
-      const int r = std::min(int(std::floor(t)), top - 1);
-      const double f = t - r;
-      return (1 - f) * mean_z(torso[r]) + f * mean_z(torso[r + 1]);
-    };
     constexpr double kMinRise = 0.5;  // mm
     std::vector<char> keep(rows.size(), 1);
-    int first_locked = -1;
+    std::vector<int> locked;  // the measurement rows up to the bust
     for (int k = 0; k < int(rows.size()) && rows[k].t < L.t_bust + 1e-9; ++k)
-      if (rows[k].locked) {
-        if (first_locked < 0) first_locked = k;
-        const int next = [&] {
-          for (int m = k + 1; m < int(rows.size()); ++m)
-            if (rows[m].locked) return m;
-          return -1;
-        }();
-        if (next < 0 || rows[next].t > L.t_bust + 1e-9) break;
-        const double z_hi = ring_z(rows[next].t);
-        double last = ring_z(rows[k].t);
-        for (int m = k + 1; m < next; ++m) {
-          const double z = ring_z(rows[m].t);
-          if (z > last + kMinRise && z < z_hi - kMinRise)
-            last = z;
-          else
-            keep[m] = 0;
-        }
+      if (rows[k].locked) locked.push_back(k);
+    for (std::size_t i = 0; i + 1 < locked.size(); ++i) {
+      const double z_hi = ring_z(rows[locked[i + 1]].t);
+      double last = ring_z(rows[locked[i]].t);
+      for (int m = locked[i] + 1; m < locked[i + 1]; ++m) {
+        const double z = ring_z(rows[m].t);
+        if (z > last + kMinRise && z < z_hi - kMinRise)
+          last = z;
+        else
+          keep[m] = 0;
       }
-    if (first_locked >= 0) {
-      double last = ring_z(rows[first_locked].t);
-      for (int m = first_locked - 1; m >= 0; --m) {
+    }
+    if (!locked.empty()) {
+      double last = ring_z(rows[locked[0]].t);
+      for (int m = locked[0] - 1; m >= 0; --m) {
         const double z = ring_z(rows[m].t);
         if (z < last - kMinRise)
           last = z;
@@ -383,11 +378,7 @@ Surface build_surface(const BodyRings& R, const BodyTemplate& T, const Levels& L
   }
   // Below the crotch (a skirt's hem): straight rows under the hip, from the
   // lowest row kept.
-  const double z0 = std::min(mean_z(torso[0]), [&] {
-    const int r = std::min(int(std::floor(rows.front().t)), top - 1);
-    const double f = rows.front().t - r;
-    return (1 - f) * mean_z(torso[r]) + f * mean_z(torso[r + 1]);
-  }());
+  const double z0 = std::min(mean_z(torso[0]), ring_z(rows.front().t));
   if (L.hem < z0 - 1) {
     const int n = std::max(1, int(std::ceil((z0 - L.hem) / h)));
     std::vector<Row> below;
@@ -625,6 +616,7 @@ class GarmentBuilder {
     S_ = build_surface(rings_, T, L_, opts);
     armhole_half_columns_ = double(topo.armhole_half_width) / topo.parts[0].ring_samples * S_.N;
     hang_from_yokes();
+    point_rows_ = rows_for_points();
   }
 
   Garment build() {
@@ -790,6 +782,26 @@ class GarmentBuilder {
         }
     }
     parameterize(S_);
+  }
+
+  // Rows crowd where the body's rings fold or meet under the armpit (1-2 mm
+  // apart in V); such a row's points make millimetre edges, so a row closer
+  // than kRowGap spacings to a row already used gives a piece no interior
+  // points. Measurement rows are always used.
+  std::vector<char> rows_for_points() const {
+    const int n = int(S_.V.size());
+    const double gap = kRowGap * opts_.grid_spacing_mm;
+    std::vector<char> use(n, 0);
+    std::vector<double> used;
+    for (int k = 0; k < n; ++k)
+      if (S_.rows[k].locked) use[k] = 1, used.push_back(S_.V[k]);
+    for (int k = 0; k < n; ++k) {
+      if (use[k]) continue;
+      use[k] = std::all_of(used.begin(), used.end(),
+                           [&](double v) { return std::abs(v - S_.V[k]) >= gap; });
+      if (use[k]) used.push_back(S_.V[k]);
+    }
+    return use;
   }
 
   // V of the grid row nearest `fraction` of the way from the garment armpit to
@@ -1290,24 +1302,8 @@ class GarmentBuilder {
     b3.reserve(bpts.size());
     for (const Vec2& q : bpts) b3.push_back(S_.at(q.x(), q.y()));
     const int j0 = int(std::floor(spec.u_lo / S_.cs)), j1 = int(std::ceil(spec.u_hi / S_.cs));
-    // Rows crowd where the body's rings fold or meet under the armpit (1-2 mm
-    // apart in V); such a row's points make millimetre edges, so a row closer
-    // than kRowGap spacings to a row already used gives no interior points.
-    std::vector<char> use_row(S_.V.size(), 0);
-    {
-      const double gap = kRowGap * opts_.grid_spacing_mm;
-      std::vector<double> used;
-      for (int k = 0; k < int(S_.V.size()); ++k)
-        if (S_.rows[k].locked) use_row[k] = 1, used.push_back(S_.V[k]);
-      for (int k = 0; k < int(S_.V.size()); ++k) {
-        if (use_row[k]) continue;
-        bool ok = true;
-        for (double v : used) ok = ok && std::abs(v - S_.V[k]) >= gap;
-        if (ok) use_row[k] = 1, used.push_back(S_.V[k]);
-      }
-    }
     for (int k = 0; k < int(S_.V.size()); ++k) {
-      if (!use_row[k]) continue;
+      if (!point_rows_[k]) continue;
       if (S_.V[k] < spec.v_lo - 1 || S_.V[k] > spec.v_hi + 1) continue;
       const double dv = k + 1 < int(S_.V.size()) ? S_.V[k + 1] - S_.V[k] : S_.V[k] - S_.V[k - 1];
       for (int j = j0; j <= j1; ++j) {
@@ -1998,7 +1994,8 @@ class GarmentBuilder {
   double armhole_half_columns_ = 4;
   // Rows of the yoke seams, fixed when the cloth is hung from them.
   int yoke_k_front_ = -1, yoke_k_back_ = -1;
-  mutable double w_ = 0;  // half width of a shoulder piece at the neck, set by left_curves
+  std::vector<char> point_rows_;  // [row]: gives pieces interior points (rows_for_points)
+  mutable double w_ = 0;          // half width of a shoulder piece at the neck, set by left_curves
 };
 
 void validate(const GarmentOptions& o) {
