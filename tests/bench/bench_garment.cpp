@@ -4,10 +4,12 @@
 // 2D, the flattening strain and area change of every piece, and the time per
 // garment (body synthesis not included). --seeds runs several samples of bodies
 // in one go; --clearance also counts the garment's vertices (every third) that
-// lie inside the body's mesh (generalized winding number over its triangles).
+// lie inside the body's mesh (generalized winding number over its triangles);
+// --clearance-pieces counts them piece by piece on the bodices (every third
+// vertex of each piece's mesh).
 //
 //   build/tests/bench_garment [--per-sex N] [--seed S | --seeds S1,S2,...] [--clearance]
-//                             [--verbose]
+//                             [--clearance-pieces] [--verbose]
 #include <fmt/core.h>
 
 #include <algorithm>
@@ -33,9 +35,10 @@ double quantile(std::vector<double> v, double q) {
   std::sort(v.begin(), v.end());
   return v[std::min(v.size() - 1, std::size_t(q * double(v.size())))];
 }
-// Share of `cloth`'s vertices (every `step`-th) inside the closed mesh `body`:
-// |winding number| > 1/2 (solid angles of its triangles, Van Oosterom-Strackee).
-double share_inside(const TriMesh& body, const Points& cloth, int step) {
+// How many of `cloth`'s vertices (every `step`-th) lie inside the closed mesh
+// `body`, and how many were looked at: |winding number| > 1/2 (solid angles of
+// its triangles, Van Oosterom-Strackee).
+std::pair<int, int> count_inside(const TriMesh& body, const Points& cloth, int step) {
   int inside = 0, total = 0;
   for (int v = 0; v < cloth.rows(); v += step) {
     const Vec3 p = cloth.row(v).transpose();
@@ -51,6 +54,10 @@ double share_inside(const TriMesh& body, const Points& cloth, int step) {
     inside += std::abs(w / (4 * M_PI)) > 0.5;
     ++total;
   }
+  return {inside, total};
+}
+double share_inside(const TriMesh& body, const Points& cloth, int step) {
+  const auto [inside, total] = count_inside(body, cloth, step);
   return total ? double(inside) / total : 0;
 }
 }  // namespace
@@ -58,7 +65,7 @@ double share_inside(const TriMesh& body, const Points& cloth, int step) {
 int main(int argc, char** argv) {
   int per_sex = 5;
   unsigned first_seed = 3;
-  bool verbose = false, clearance = false;
+  bool verbose = false, clearance = false, clearance_pieces = false;
   std::vector<unsigned> seeds;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--per-sex") && i + 1 < argc)
@@ -72,6 +79,8 @@ int main(int argc, char** argv) {
       verbose = true;
     else if (!std::strcmp(argv[i], "--clearance"))
       clearance = true;
+    else if (!std::strcmp(argv[i], "--clearance-pieces"))
+      clearance = clearance_pieces = true;
   }
   if (seeds.empty()) seeds.push_back(first_seed);
   std::vector<double> inside;  // per bodice or dress: share of its vertices inside the body
@@ -79,7 +88,8 @@ int main(int argc, char** argv) {
   std::vector<double> girth_err, seam_err, rms, maxs, area, secs, cpu;
   int garments = 0, failed = 0, pieces_over = 0, pieces = 0;
   std::vector<std::pair<std::string, std::array<double, 3>>> piece_strain;
-  std::map<std::string, int> darts;  // per piece name, summed over garments
+  std::map<std::string, int> darts;                         // per piece name, summed over garments
+  std::map<std::string, std::pair<int, int>> inside_piece;  // bodice pieces: inside, looked at
   for (unsigned seed : seeds)
     for (Sex sex : {Sex::female, Sex::male}) {
       const auto people = sample_people(builtin_population(), sex, per_sex, seed);
@@ -108,6 +118,11 @@ int main(int argc, char** argv) {
             }
             if (clearance && type != GarmentType::skirt)
               inside.push_back(share_inside(body_mesh, g.stitched.vertices, 3));
+            if (clearance_pieces && type == GarmentType::bodice)
+              for (const auto& p : g.pieces) {
+                const auto [in, n] = count_inside(body_mesh, p.mesh.vertices, 3);
+                inside_piece[p.name].first += in, inside_piece[p.name].second += n;
+              }
             if (verbose)
               fmt::print("seed {} {} {} {}\n{}", seed, sex == Sex::female ? "female" : "male", i,
                          to_string(type), g.brief_report());
@@ -147,6 +162,8 @@ int main(int argc, char** argv) {
                100 * quantile(inside, 0.5),
                inside.empty() ? NAN : 100 * *std::max_element(inside.begin(), inside.end()),
                inside.size());
+  for (const auto& [name, c] : inside_piece)
+    fmt::print("  {:<16} vertices inside the body: {} of {}\n", name, c.first, c.second);
   fmt::print(
       "time per garment: median {:.3f} s, max {:.3f} s wall; median {:.3f} s, max {:.3f} s CPU\n",
       quantile(secs, 0.5), secs.empty() ? NAN : *std::max_element(secs.begin(), secs.end()),
