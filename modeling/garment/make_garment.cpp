@@ -65,6 +65,11 @@ double mesh_slice_girth(const TriMesh& mesh, double z) {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
+constexpr int kNormalSmoothing = 2;     // steps over the body normals the cloth's gap is laid along
+constexpr int kArmTubeRings = 4;        // arm rings from the junction the armhole is cut round
+constexpr double kArmholeMargin = 0.5;  // columns kept between the arm and the cut
+constexpr double kArmholeMaxWiden = 1.5;  // of the template half width
+constexpr double kArmholeMaxRise = 0.3;   // of the way from the acromion row to the neck
 
 // ---------------------------------------------------------------------------
 // The cloth surface: rings of the body's torso, each bridged by its convex hull
@@ -157,6 +162,45 @@ Points2 garment_ring(const Points2& body, double R, int Q, double* gap) {
   }
   if (gap) *gap = r;
   return ring;
+}
+
+// The arm near the shoulder as a closed surface: its rings from the junction
+// (the body's armhole on the torso) to ring `rings`, each end closed by a fan
+// to its centre. #T by 9 (three corners a triangle).
+Eigen::Matrix<double, Eigen::Dynamic, 9> arm_tube(const std::vector<Points>& arm, int rings) {
+  rings = std::min(rings, int(arm.size()) - 1);
+  std::vector<std::array<Vec3, 3>> t;
+  for (int r = 0; r < rings; ++r) {
+    const int m = int(arm[r].rows());
+    for (int i = 0; i < m; ++i) {
+      const Vec3 a = arm[r].row(i), b = arm[r].row((i + 1) % m), c = arm[r + 1].row(i),
+                 d = arm[r + 1].row((i + 1) % m);
+      t.push_back({a, b, d}), t.push_back({a, d, c});
+    }
+  }
+  for (int r : {0, rings}) {
+    const int m = int(arm[r].rows());
+    const Vec3 c = arm[r].colwise().mean().transpose();
+    for (int i = 0; i < m; ++i) t.push_back({arm[r].row(i), arm[r].row((i + 1) % m), c});
+  }
+  Eigen::Matrix<double, Eigen::Dynamic, 9> T(t.size(), 9);
+  for (std::size_t i = 0; i < t.size(); ++i)
+    for (int c = 0; c < 3; ++c) T.block<1, 3>(i, 3 * c) = t[i][c].transpose();
+  return T;
+}
+
+// True when p lies inside the closed surface: |generalized winding number| > 1/2
+// (the solid angles of its triangles, Van Oosterom-Strackee).
+bool inside_surface(const Eigen::Matrix<double, Eigen::Dynamic, 9>& T, const Vec3& p) {
+  double w = 0;
+  for (int i = 0; i < T.rows(); ++i) {
+    const Vec3 a = T.block<1, 3>(i, 0).transpose() - p, b = T.block<1, 3>(i, 3).transpose() - p,
+               c = T.block<1, 3>(i, 6).transpose() - p;
+    const double la = a.norm(), lb = b.norm(), lc = c.norm();
+    w += 2 * std::atan2(a.dot(b.cross(c)),
+                        la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb);
+  }
+  return std::abs(w) > 2 * kPi;
 }
 
 struct Row {
@@ -388,7 +432,35 @@ Surface build_surface(const BodyRings& R, const BodyTemplate& T, const Levels& L
 
   const Points2 hip_slice = torso_slice(R, L.hip);
   const Vec2 hip_centre = hip_slice.colwise().mean().transpose();
-  for (Row& row : rows) {
+  // Above the armpit the rows are tilted rings, and a gap in a ring's own plane
+  // is not a gap from the body where the surface leans towards that plane: on
+  // the upper chest the surface falls back towards the neck, the top rings rise
+  // 36-79 mm from front to back, and the in-plane offset of their front points
+  // runs forwards and down, into the chest (seed 3's first woman: every front
+  // point from the across level to the neckline 3-8 mm inside the body). There
+  // the gap is laid along the body's normal instead, from the cloth point's foot
+  // on the ring's hull. The normals are the body mesh's (as build_mesh makes it,
+  // so where the rings fold they are the untangled surface's): the hull rows'
+  // own normals turn over where the rings fold (seed 43's third woman), and
+  // cloth laid along them went 12 mm into her back.
+  const bool any_tilted = std::any_of(rows.begin(), rows.end(),
+                                      [&](const Row& row) { return row.t > L.t_armpit + 1e-9; });
+  Points vertex_normal;
+  if (any_tilted) {
+    const TriMesh mesh = assemble_mesh(R, T);
+    vertex_normal = Points::Zero(mesh.vertices.rows(), 3);
+    for (int f = 0; f < mesh.faces.rows(); ++f) {
+      const Vec3 a = mesh.vertices.row(mesh.faces(f, 0)).transpose(),
+                 b = mesh.vertices.row(mesh.faces(f, 1)).transpose(),
+                 c = mesh.vertices.row(mesh.faces(f, 2)).transpose();
+      const Vec3 n = (b - a).cross(c - a);  // area-weighted
+      for (int e = 0; e < 3; ++e) vertex_normal.row(mesh.faces(f, e)) += n.transpose();
+    }
+  }
+  // Tilted rows: [row][column].
+  std::vector<std::vector<Vec3>> foot(rows.size()), normal(rows.size());
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    Row& row = rows[k];
     Vec3 c, ref(1, 0, 0), side(0, 1, 0);
     Points2 body;
     if (row.t < 0) {
@@ -426,10 +498,76 @@ Surface build_surface(const BodyRings& R, const BodyTemplate& T, const Levels& L
     for (int j = 0; j < S.N; ++j) g[j] = c + ring(j, 0) * ref + ring(j, 1) * side;
     if (row.horizontal)
       for (auto& p : g) p.z() = row.z;
+    if (!row.horizontal) {
+      // Each cloth point's foot: its nearest point on the hull, and there the
+      // body's normal, from the ring sample nearest the foot (none inside the
+      // armholes, where the arm covers the ring).
+      const Points2 hull = convex_hull(body);
+      const int r = std::min(int(std::floor(row.t)), top - 1);
+      const double f = row.t - r;
+      foot[k].resize(S.N), normal[k].assign(S.N, Vec3::Zero());
+      for (int j = 0; j < S.N; ++j) {
+        const Vec2 q = ring.row(j).transpose();
+        Vec2 best = hull.row(0).transpose();
+        for (int i = 0; i < hull.rows(); ++i) {
+          const Vec2 a = hull.row(i).transpose(), b = hull.row((i + 1) % hull.rows()).transpose();
+          const Vec2 x = a + std::clamp((q - a).dot(b - a) / std::max((b - a).squaredNorm(), 1e-18),
+                                        0.0, 1.0) *
+                                 (b - a);
+          if ((x - q).squaredNorm() < (best - q).squaredNorm()) best = x;
+        }
+        foot[k][j] = c + best.x() * ref + best.y() * side;
+        Eigen::Index sample = 0;
+        (body.rowwise() - best.transpose()).rowwise().squaredNorm().minCoeff(&sample);
+        const int va = T.parts()[0].rings[r].vertices[sample],
+                  vb = T.parts()[0].rings[r + 1].vertices[sample];
+        if (va < 0 || vb < 0) continue;
+        const Vec3 n = (1 - f) * vertex_normal.row(va).normalized().transpose() +
+                       f * vertex_normal.row(vb).normalized().transpose();
+        if (n.norm() > 1e-9) normal[k][j] = n.normalized();
+      }
+    }
     S.grid.push_back(std::move(g));
     S.ease.push_back(e);
   }
   S.rows = rows;
+  {
+    // The normals smoothed over their neighbours (kNormalSmoothing steps), so
+    // the gap does not turn with every ring sample and the columns' kinks, and
+    // the armholes' columns take their neighbours'. The direction moves from the
+    // ring's plane to the normal between the armpit and the across level, where
+    // the rows turn from horizontal to tilted.
+    for (int it = 0; it < kNormalSmoothing; ++it) {
+      auto next = normal;
+      for (std::size_t k = 0; k < rows.size(); ++k)
+        for (int j = 0; j < int(normal[k].size()); ++j) {
+          Vec3 m = 2 * normal[k][j] + normal[k][(j + 1) % S.N] + normal[k][(j + S.N - 1) % S.N];
+          if (k > 0 && !normal[k - 1].empty()) m += normal[k - 1][j];
+          if (k + 1 < rows.size() && !normal[k + 1].empty()) m += normal[k + 1][j];
+          if (m.norm() > 1e-9) next[k][j] = m.normalized();
+        }
+      normal = std::move(next);
+    }
+    // The mesh's faces turn outwards; should a template turn them in, the
+    // normals would point where the in-plane gaps mostly do not.
+    double agree = 0;
+    for (std::size_t k = 0; k < rows.size(); ++k)
+      for (int j = 0; j < int(normal[k].size()); ++j)
+        agree += normal[k][j].dot(S.grid[k][j] - foot[k][j]);
+    if (agree < 0)
+      for (auto& row : normal)
+        for (auto& n : row) n = -n;
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+      const double w =
+          std::clamp((rows[k].t - L.t_armpit) / std::max(L.t_across - L.t_armpit, 1e-9), 0.0, 1.0);
+      for (int j = 0; j < int(normal[k].size()); ++j) {
+        const Vec3 gap = S.grid[k][j] - foot[k][j];
+        const double r = gap.norm();
+        if (r < 1e-9 || normal[k][j].norm() < 0.5) continue;
+        S.grid[k][j] = foot[k][j] + r * ((1 - w) * gap / r + w * normal[k][j]).normalized();
+      }
+    }
+  }
   // Cloth bridges vertical hollows too (under the bust, the small of the back):
   // between the measurement levels each horizontal row moves out towards the
   // mean of the rows above and below, never in.
@@ -478,7 +616,6 @@ Surface build_surface(const BodyRings& R, const BodyTemplate& T, const Levels& L
   if (kb >= 0)
     for (int j = 0; j < S.N; ++j) lift_column(S.grid, kb, j);
   parameterize(S);
-  (void)T;
   return S;
 }
 
@@ -617,6 +754,7 @@ class GarmentBuilder {
     armhole_half_columns_ = double(topo.armhole_half_width) / topo.parts[0].ring_samples * S_.N;
     hang_from_yokes();
     point_rows_ = rows_for_points();
+    fit_armhole();
   }
 
   Garment build() {
@@ -825,6 +963,93 @@ class GarmentBuilder {
     return 0.45 * std::min(S_.cs, std::max(dv, 0.5 * S_.cs));
   }
 
+  // The garment armhole of the left half, through its lowest point (armhole_v),
+  // a point each side a third of the way up to the across level, its widest
+  // points there (front and back), a point each side between them and the
+  // shoulder point.
+  struct ArmholeShape {
+    double front = 0, back = 0;  // half widths at the across level, mm of U
+    double top = 0;              // V of the shoulder point
+  };
+  CubicBSpline armhole_spline(const ArmholeShape& s) const {
+    const double Qc = S_.Q * S_.cs, Vap = armhole_v(), Vac = V_of_t(L_.t_across);
+    const double a = (armhole_half_columns_ + 1) * S_.cs, f = s.front, b = s.back, Vt = s.top;
+    return CubicBSpline(pts2({{Qc, Vap},
+                              {Qc - 0.8 * a, Vap + 0.3 * (Vac - Vap)},
+                              {Qc - f, Vac},
+                              {Qc - 0.7 * f, Vac + 0.6 * (Vt - Vac)},
+                              {Qc, Vt},
+                              {Qc + 0.7 * b, Vac + 0.6 * (Vt - Vac)},
+                              {Qc + b, Vac},
+                              {Qc + 0.8 * a, Vap + 0.3 * (Vac - Vap)}}),
+                        true);
+  }
+
+  // The armhole is cut round the arm. Its template shape (half the body's
+  // armhole width at the across level, the shoulder point on the acromion row)
+  // leaves the cloth's edge inside the arm where the gap carries the cloth out
+  // over the shoulder (seed 3's bodices: 549 of 17,165 sampled vertices, all on
+  // the armhole's edges, up to 12.7 mm deep). So the cloth's grid points inside
+  // either arm (its rings near the shoulder, closed) are found, and while one
+  // above the across level lies on the cloth or closer than kArmholeMargin
+  // columns to the cut, the armhole widens on its side (front or back) and,
+  // for one in its upper half, its top rises: within kArmholeMaxWiden of the
+  // template half width and kArmholeMaxRise of the way from the acromion row
+  // to the neck. Below the across level the armhole keeps its template shape:
+  // widened there too, seed 61's fifth man's back side panel (whose top is the
+  // armhole's lower part) went to 5% strain. The cloth there touches the arm
+  // where it hangs close to the chest, at the armhole's lowest point.
+  void fit_armhole() {
+    const double a = (armhole_half_columns_ + 1) * S_.cs;
+    const double Vacro = V_of_t(L_.t_acromion), Vtop = S_.V.back(), Vac = V_of_t(L_.t_across);
+    armhole_ = {a, a, Vacro};
+    const Topology& topo = BodyTemplate::builtin().topology();
+    const int span = int(std::ceil(kArmholeMaxWiden * a / S_.cs)) + 2;
+    std::vector<Vec2> in_arm;  // (U, V) in the left half's frame
+    for (int side = 0; side < 2; ++side) {
+      const auto tube =
+          arm_tube(rings_.points[topo.part(side == 0 ? "arm_left" : "arm_right")], kArmTubeRings);
+      const int jc = side == 0 ? S_.Q : 3 * S_.Q;
+      for (int k = 0; k < int(S_.V.size()); ++k) {
+        if (S_.V[k] < Vac) continue;
+        for (int dj = -span; dj <= span; ++dj) {
+          const int j = ((jc + dj) % S_.N + S_.N) % S_.N;
+          if (!inside_surface(tube, S_.grid[k][j])) continue;
+          in_arm.emplace_back((side == 0 ? S_.Q + dj : S_.Q - dj) * S_.cs, S_.V[k]);
+        }
+      }
+    }
+    if (in_arm.empty()) return;
+    const double margin = kArmholeMargin * S_.cs, Qc = S_.Q * S_.cs;
+    const double top_max = Vacro + kArmholeMaxRise * (Vtop - Vacro);
+    for (int it = 0; it < 100; ++it) {
+      const Points2 poly = armhole_spline(armhole_).sample(0, 8, 0.25 * S_.cs);
+      bool front = false, back = false, top = false;
+      for (const Vec2& p : in_arm) {
+        double d = 1e300;
+        for (int i = 0; i < poly.rows(); ++i) {
+          const Vec2 x = poly.row(i).transpose(), y = poly.row((i + 1) % poly.rows()).transpose();
+          const double s =
+              std::clamp((p - x).dot(y - x) / std::max((y - x).squaredNorm(), 1e-18), 0.0, 1.0);
+          d = std::min(d, (x + s * (y - x) - p).norm());
+        }
+        if (point_in_polygon(poly, p) && d >= margin) continue;
+        (p.x() < Qc ? front : back) = true;
+        top = top || p.y() > Vac + 0.5 * (armhole_.top - Vac);
+      }
+      bool moved = false;
+      auto widen = [&](double& half) {
+        if (half < kArmholeMaxWiden * a - 1e-9)
+          half = std::min(kArmholeMaxWiden * a, half + 0.02 * a), moved = true;
+      };
+      if (front) widen(armhole_.front);
+      if (back) widen(armhole_.back);
+      if (top && armhole_.top < top_max - 1e-9)
+        armhole_.top = std::min(top_max, armhole_.top + 0.1 * S_.cs), moved = true;
+      if (!moved) break;
+    }
+  }
+
   // Feature points and curves of the left half (Dong & Yuan's side neck,
   // shoulder point, armhole and neck points), mirrored for the right.
   struct LeftCurves {
@@ -841,20 +1066,12 @@ class GarmentBuilder {
     LeftCurves c;
     const double Qc = S_.Q * S_.cs, cs = S_.cs;
     const double Vap = armhole_v();
-    const double Vac = V_of_t(L_.t_across), Vacro = V_of_t(L_.t_acromion), Vtop = S_.V.back();
+    const double Vac = V_of_t(L_.t_across), Vtop = S_.V.back();
     c.v_armpit = Vap;
     const double a = (armhole_half_columns_ + 1) * cs, w = 0.5 * a;
     w_ = w;
     const double h = curve_spacing();
-    const CubicBSpline arm(pts2({{Qc, Vap},
-                                 {Qc - 0.8 * a, Vap + 0.3 * (Vac - Vap)},
-                                 {Qc - a, Vac},
-                                 {Qc - 0.7 * a, Vac + 0.6 * (Vacro - Vac)},
-                                 {Qc, Vacro},
-                                 {Qc + 0.7 * a, Vac + 0.6 * (Vacro - Vac)},
-                                 {Qc + a, Vac},
-                                 {Qc + 0.8 * a, Vap + 0.3 * (Vac - Vap)}}),
-                           true);
+    const CubicBSpline arm = armhole_spline(armhole_);
     // The yoke seams run up from the armhole's top arc to the neckline, w either
     // side of the shoulder line, so they meet both at a good angle.
     auto where_u = [&](double lo, double hi, double x) {
@@ -1996,6 +2213,7 @@ class GarmentBuilder {
   int yoke_k_front_ = -1, yoke_k_back_ = -1;
   std::vector<char> point_rows_;  // [row]: gives pieces interior points (rows_for_points)
   mutable double w_ = 0;          // half width of a shoulder piece at the neck, set by left_curves
+  ArmholeShape armhole_{};        // set by fit_armhole
 };
 
 void validate(const GarmentOptions& o) {

@@ -115,6 +115,10 @@ int main(int argc, char** argv) {
               darts[p.name] += int(p.darts.size());
               if (st.rms > 0.01 || st.max > 0.03 || st.area_change > 0.01) ++pieces_over;
               if (st.folded > 0) ++folded_pieces;
+              if (st.folded > 0 && verbose)
+                fmt::print("seed {} {} {} {}: {} has {} folded triangles\n", seed,
+                           sex == Sex::female ? "female" : "male", i, to_string(type), p.name,
+                           st.folded);
             }
             if (clearance && type != GarmentType::skirt)
               inside.push_back(share_inside(body_mesh, g.stitched.vertices, 3));

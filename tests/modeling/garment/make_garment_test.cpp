@@ -378,6 +378,50 @@ TEST(MakeGarment, cloth_stays_outside_the_body_from_crotch_to_bust) {
     }
 }
 
+// How many of a piece's vertices (every `step`-th) lie inside the closed mesh
+// `body`: |generalized winding number| > 1/2, and how many were looked at.
+std::pair<int, int> vertices_inside(const TriMesh& body, const GarmentPiece& p, int step) {
+  int inside = 0, total = 0;
+  for (int v = 0; v < p.mesh.vertices.rows(); v += step, ++total) {
+    const Vec3 x = p.mesh.vertices.row(v).transpose();
+    double w = 0;
+    for (int f = 0; f < body.faces.rows(); ++f) {
+      const Vec3 a = body.vertices.row(body.faces(f, 0)).transpose() - x,
+                 b = body.vertices.row(body.faces(f, 1)).transpose() - x,
+                 c = body.vertices.row(body.faces(f, 2)).transpose() - x;
+      const double la = a.norm(), lb = b.norm(), lc = c.norm();
+      w += 2 * std::atan2(a.dot(b.cross(c)),
+                          la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb);
+    }
+    inside += std::abs(w) > 2 * std::numbers::pi;
+  }
+  return {inside, total};
+}
+
+TEST(MakeGarment, cloth_above_the_armpit_lies_outside_the_body) {
+  // Seed 3's first woman: the top torso rings rise 36-79 mm from front to back,
+  // and a gap laid in their planes put every front-yoke vertex from the across
+  // level to the neckline inside her chest, and 40% of her shoulder pieces'
+  // inside her shoulders and arms. Seed 43's third woman: her top rings fold at
+  // the back, and a gap along the rings' own surface normals went 12 mm into
+  // her back. The yokes and shoulder pieces may keep a few vertices inside,
+  // where the arm meets the armhole's lowest point.
+  for (const auto& [seed, i] : {std::pair(3u, 0), std::pair(43u, 2)}) {
+    const FeatureModel body =
+        synthesize_body(sample_people(builtin_population(), Sex::female, 5, seed)[i]).model;
+    const TriMesh mesh = build_mesh(body);
+    const Garment g = make_garment(body, {.type = GarmentType::bodice});
+    for (const auto& p : g.pieces) {
+      if (p.name.find("yoke") == std::string::npos && p.name.find("shoulder") == std::string::npos)
+        continue;
+      const auto [inside, total] = vertices_inside(mesh, p, 2);
+      ASSERT_GT(total, 50) << p.name;
+      EXPECT_LE(inside, 0.02 * total) << "seed " << seed << " woman " << i << " " << p.name << ": "
+                                      << inside << " of " << total << " inside";
+    }
+  }
+}
+
 TEST(MakeGarment, sewn_seams_are_equal_on_the_patterns_within_1_mm) {
   const Garment& g = dress();
   EXPECT_GE(g.seams.size(), 10u);
