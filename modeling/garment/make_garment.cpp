@@ -6,10 +6,13 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdlib>
+#include <deque>
 #include <exception>
 #include <functional>
 #include <map>
+#include <mutex>
 #include <numbers>
 #include <optional>
 #include <set>
@@ -1468,7 +1471,11 @@ class GarmentBuilder {
       }
   }
 
-  GarmentPiece build_piece(const PieceSpec& spec, const FlattenOptions& flatten) const {
+  // Thrown out of build_piece when its try is no longer wanted.
+  struct Cancelled {};
+
+  GarmentPiece build_piece(const PieceSpec& spec, const FlattenOptions& flatten,
+                           const std::atomic<bool>* cancel = nullptr) const {
     BuiltPiece bp;
     GarmentPiece& P = bp.piece;
     P.name = spec.name;
@@ -1559,6 +1566,7 @@ class GarmentBuilder {
 
     // Flatten; cut darts pair by pair while the strain is over the limit.
     auto flatten_now = [&]() {
+      if (cancel && cancel->load()) throw Cancelled{};
       // Every named stretch of the boundary keeps its 3D length on the pattern,
       // so seams and dart legs sewn together are equal by construction.
       const std::vector<int> loop = boundary_loop(P.mesh.faces, int(P.param.rows()), 0);
@@ -1691,35 +1699,116 @@ class GarmentBuilder {
   // Every piece, on opts_.jobs threads (the pieces are independent: each is
   // triangulated, flattened and darted on its own). The first failing piece,
   // in the specs' order, is the one reported.
+  //
+  // The darts a piece gets depend on its first flattenings, so a piece left
+  // over a limit (or with folded triangles) is built again with other numbers
+  // of minimax rounds (kRetryMinimaxRounds, in order, until one meets the
+  // limits), and the pattern least over them is kept; folded triangles count
+  // first (a pattern that overlaps itself). Any one number for all pieces is
+  // worse: 5 rounds put 36 of 6,240 pieces of 24 bench seeds over a limit
+  // instead of 10; as a retry, 0.
+  //
+  // A thread with no piece left to start builds, ahead of need, the next retry
+  // of a piece still being built, and a retry left needless by an earlier one
+  // that met the limits stops at its next flattening. Seed 89's fourth woman:
+  // her skirt's back (19 darts) took 0.7 s and then its retry 1.3 s, while the
+  // other thread had finished the front in 0.3 s; her skirt took 1.6-2.1 s and
+  // her dress 2.1-2.4 s, now 1.6-1.8 and 1.6-1.9 s. The pattern kept is the
+  // one the retries in order would keep.
   std::vector<GarmentPiece> build_pieces(const std::vector<PieceSpec>& specs) const {
     const int n = int(specs.size());
-    std::vector<GarmentPiece> out(n);
+    std::vector<FlattenOptions> tries{opts_.flatten};
+    for (int rounds : kRetryMinimaxRounds)
+      if (rounds != opts_.flatten.minimax_rounds) {
+        tries.push_back(opts_.flatten);
+        tries.back().minimax_rounds = rounds;
+      }
+    const int m = int(tries.size());
+    enum class State { free, running, done };
+    std::vector<std::vector<State>> state(n, std::vector<State>(m, State::free));
+    std::vector<std::vector<std::optional<GarmentPiece>>> built(
+        n, std::vector<std::optional<GarmentPiece>>(m));
     std::vector<std::exception_ptr> error(n);
-    std::atomic<int> next{0};
-    auto work = [&]() {
-      for (int i = next++; i < n; i = next++) try {
-          out[i] = build_piece(specs[i], opts_.flatten);
-          // The darts a piece gets depend on its first flattenings, so a piece
-          // left over a limit (or with folded triangles) is built again with
-          // other numbers of minimax rounds, and the pattern least over the
-          // limits is kept. Any one number for all pieces is worse: 5 rounds
-          // put 36 of 6,240 pieces of 24 bench seeds over a limit instead of
-          // 10; as a retry, 0.
-          // Folded triangles count first (a pattern that overlaps itself).
-          auto worse = [&](const FlattenStrain& a, const FlattenStrain& b) {
-            return std::pair(a.folded, limit_excess(a)) > std::pair(b.folded, limit_excess(b));
-          };
-          for (int rounds : kRetryMinimaxRounds) {
-            if (limit_excess(out[i].strain) <= 0 && out[i].strain.folded == 0) break;
-            if (rounds == opts_.flatten.minimax_rounds) continue;
-            FlattenOptions again = opts_.flatten;
-            again.minimax_rounds = rounds;
-            GarmentPiece other = build_piece(specs[i], again);
-            if (worse(out[i].strain, other.strain)) out[i] = std::move(other);
-          }
-        } catch (...) {
-          error[i] = std::current_exception();
+    std::deque<std::atomic<bool>> cancel(std::size_t(n) * m);  // [piece * m + try]
+    auto clean = [&](const FlattenStrain& st) { return limit_excess(st) <= 0 && st.folded == 0; };
+    auto worse = [&](const FlattenStrain& a, const FlattenStrain& b) {
+      return std::pair(a.folded, limit_excess(a)) > std::pair(b.folded, limit_excess(b));
+    };
+    // The try a piece keeps among those built so far, in order, and whether it
+    // is final (met the limits, or every try is built).
+    auto kept = [&](int i, bool* final) {
+      int best = -1;
+      for (int c = 0; c < m; ++c) {
+        if (state[i][c] != State::done) {
+          *final = false;
+          return best;
         }
+        if (best < 0 || worse(built[i][best]->strain, built[i][c]->strain)) best = c;
+        if (clean(built[i][best]->strain)) break;
+      }
+      *final = true;
+      return best;
+    };
+    std::mutex mutex;
+    std::condition_variable changed;
+    int running = 0;
+    // The next try to build: the first one a piece needs (every earlier one
+    // built and none met the limits), else the first not started after one
+    // being built.
+    auto pick = [&](int* piece, int* attempt) {
+      int ahead_piece = -1, ahead_try = -1;
+      for (int i = 0; i < n; ++i) {
+        if (error[i]) continue;
+        int best = -1;
+        bool needed = true;
+        for (int c = 0; c < m; ++c) {
+          if (best >= 0 && clean(built[i][best]->strain)) break;
+          if (state[i][c] == State::free) {
+            if (needed) {
+              *piece = i, *attempt = c;
+              return true;
+            }
+            if (ahead_piece < 0) ahead_piece = i, ahead_try = c;
+            break;
+          }
+          if (state[i][c] == State::running) {
+            needed = false;
+            continue;
+          }
+          if (best < 0 || worse(built[i][best]->strain, built[i][c]->strain)) best = c;
+        }
+      }
+      if (ahead_piece < 0) return false;
+      *piece = ahead_piece, *attempt = ahead_try;
+      return true;
+    };
+    auto work = [&]() {
+      std::unique_lock lock(mutex);
+      for (;;) {
+        int i = -1, c = -1;
+        if (!pick(&i, &c)) {
+          if (running == 0) return;
+          changed.wait(lock);
+          continue;
+        }
+        state[i][c] = State::running, ++running;
+        lock.unlock();
+        std::optional<GarmentPiece> piece;
+        std::exception_ptr failed;
+        try {
+          piece = build_piece(specs[i], tries[c], &cancel[std::size_t(i) * m + c]);
+        } catch (const Cancelled&) {
+        } catch (...) {
+          failed = std::current_exception();
+        }
+        lock.lock();
+        // A try that met the limits makes the later ones of its piece needless.
+        if (piece && clean(piece->strain))
+          for (int later = c + 1; later < m; ++later) cancel[std::size_t(i) * m + later] = true;
+        built[i][c] = std::move(piece), state[i][c] = State::done, --running;
+        if (failed && !error[i]) error[i] = failed;
+        changed.notify_all();
+      }
     };
     const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
     const int threads = std::clamp(opts_.jobs > 0 ? opts_.jobs : int(hw), 1, std::max(n, 1));
@@ -1729,6 +1818,13 @@ class GarmentBuilder {
     for (auto& t : pool) t.join();
     for (const auto& e : error)
       if (e) std::rethrow_exception(e);
+    std::vector<GarmentPiece> out(n);
+    for (int i = 0; i < n; ++i) {
+      bool final = false;
+      const int best = kept(i, &final);
+      SARTOR_ASSERT(final && best >= 0, specs[i].name + ": a try was not built");
+      out[i] = std::move(*built[i][best]);
+    }
     return out;
   }
 
@@ -1853,7 +1949,7 @@ class GarmentBuilder {
     return sum;
   }
 
-  static constexpr int kRetryMinimaxRounds[] = {5, 4};  // see build_pieces
+  static constexpr int kRetryMinimaxRounds[] = {5, 4, 6};  // see build_pieces
   static constexpr double kRowGap = 0.25;   // rows closer than this (spacings) give no points
   static constexpr int kAutoDartTries = 5;  // regions tried for one automatic dart
   static constexpr int kNearDartTries = 3;  // then regions nearer the edge (shorter darts)

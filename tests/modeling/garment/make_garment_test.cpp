@@ -321,6 +321,25 @@ TEST(MakeGarment, a_piece_left_over_a_limit_is_built_again) {
   }
 }
 
+TEST(MakeGarment, retries_built_ahead_keep_the_patterns_of_retries_in_order) {
+  // Seed 89's fourth woman's skirt back needs a retry. On two threads the one
+  // that finishes the front builds the back's retries ahead of need, and drops
+  // those an earlier retry makes needless; one thread builds them in order
+  // only. The patterns must be the same.
+  const FeatureModel body =
+      synthesize_body(sample_people(builtin_population(), Sex::female, 5, 89)[3]).model;
+  const Garment one = make_garment(body, {.type = GarmentType::skirt, .jobs = 1});
+  const Garment two = make_garment(body, {.type = GarmentType::skirt, .jobs = 2});
+  ASSERT_EQ(one.pieces.size(), two.pieces.size());
+  for (std::size_t i = 0; i < one.pieces.size(); ++i) {
+    const GarmentPiece &a = one.pieces[i], &b = two.pieces[i];
+    EXPECT_EQ(a.name, b.name);
+    EXPECT_EQ(a.darts.size(), b.darts.size()) << a.name;
+    ASSERT_EQ(a.flat.rows(), b.flat.rows()) << a.name;
+    EXPECT_EQ((a.flat - b.flat).cwiseAbs().maxCoeff(), 0.0) << a.name;
+  }
+}
+
 TEST(MakeGarment, bust_girth_holds_where_the_chest_lies_above_the_armpit) {
   // bench_garment's third man of seed 17: his chest height is 8.6 mm above his
   // axilla height (so on 1.4% of ANSUR II men), so the torso rings between his
