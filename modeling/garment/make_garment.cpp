@@ -263,10 +263,18 @@ struct Levels {
   double t_bust, t_waist, t_hip, t_armpit, t_across, t_acromion, t_top;
 };
 
+// A row at a level takes that level's ease although its height, the mean of
+// its ring's points, can come out a rounding error under it: where the bust
+// and waist levels meet (seed 139's fifth woman, whose bust band's largest
+// girth lies at its foot, on her belly, where her waist band's smallest lies
+// too), her one row there took the waist's 60 mm and the check the bust's 80.
 double ease_at(const Ease& e, const Levels& L, double z) {
-  if (z >= L.bust) return e.bust;
-  if (z >= L.waist) return e.waist + (e.bust - e.waist) * (z - L.waist) / (L.bust - L.waist);
-  if (z >= L.hip) return e.hip + (e.waist - e.hip) * (z - L.hip) / (L.waist - L.hip);
+  constexpr double kTol = 1e-6;  // mm
+  if (z >= L.bust - kTol) return e.bust;
+  if (z >= L.waist - kTol)
+    return e.waist + (e.bust - e.waist) * std::max(z - L.waist, 0.0) / (L.bust - L.waist);
+  if (z >= L.hip - kTol)
+    return e.hip + (e.waist - e.hip) * std::max(z - L.hip, 0.0) / (L.waist - L.hip);
   return e.hip;
 }
 

@@ -321,6 +321,20 @@ TEST(MakeGarment, a_piece_left_over_a_limit_is_built_again) {
   }
 }
 
+TEST(MakeGarment, girths_hold_where_the_bust_and_waist_levels_meet) {
+  // Seed 139's fifth woman (a fifth bench set): the largest girth of her bust
+  // band lies at its foot, on her belly, where her waist band's smallest lies
+  // too, so the two levels are one. The row there took the waist's ease and
+  // the girth came out 20 mm under body + ease.
+  const FeatureModel body =
+      synthesize_body(sample_people(builtin_population(), Sex::female, 5, 139)[4]).model;
+  const BodyMeasurement m = measure(body);
+  ASSERT_NEAR(m.levels.at("bust_level"), m.levels.at("waist_level"), 1e-6);
+  const Garment g = make_garment(body, {.type = GarmentType::dress});
+  ASSERT_EQ(g.girths.size(), 3u);
+  for (const auto& c : g.girths) EXPECT_NEAR(c.garment, c.body + c.ease, 2.0) << c.level;
+}
+
 TEST(MakeGarment, retries_built_ahead_keep_the_patterns_of_retries_in_order) {
   // Seed 89's fourth woman's skirt back needs a retry. On two threads the one
   // that finishes the front builds the back's retries ahead of need, and drops
