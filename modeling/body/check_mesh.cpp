@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <numbers>
 #include <numeric>
 #include <vector>
 
@@ -182,7 +183,7 @@ bool triangles_meet(const ITri& a, const ITri& b, const INormal& na, const INorm
 // ---- broad phase: a uniform grid of face boxes --------------------------------------
 
 int count_self_intersections(const Points& v, const Faces& f, int max_pairs,
-                              std::vector<std::pair<int, int>>& pairs) {
+                             std::vector<std::pair<int, int>>& pairs) {
   const auto nf = static_cast<std::size_t>(f.rows());
   const auto nv = static_cast<std::size_t>(v.rows());
 
@@ -419,6 +420,19 @@ MeshCheck check_mesh(const TriMesh& mesh, const CheckMeshOptions& opts) {
     out.checked_self_intersections = true;
   }
   return out;
+}
+
+double winding_number(const TriMesh& mesh, const Vec3& p) {
+  double w = 0;
+  for (int f = 0; f < mesh.faces.rows(); ++f) {
+    const Vec3 a = mesh.vertices.row(mesh.faces(f, 0)).transpose() - p,
+               b = mesh.vertices.row(mesh.faces(f, 1)).transpose() - p,
+               c = mesh.vertices.row(mesh.faces(f, 2)).transpose() - p;
+    const double la = a.norm(), lb = b.norm(), lc = c.norm();
+    w += 2 * std::atan2(a.dot(b.cross(c)),
+                        la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb);
+  }
+  return w / (4 * std::numbers::pi);
 }
 
 }  // namespace sartor::modeling

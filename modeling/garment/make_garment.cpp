@@ -20,6 +20,7 @@
 #include <unordered_map>
 
 #include "modeling/body/build_mesh.h"
+#include "modeling/body/check_mesh.h"
 #include "modeling/body/measure.h"
 #include "modeling/core/errors.h"
 #include "modeling/core/section_geometry.h"
@@ -167,43 +168,29 @@ Points2 garment_ring(const Points2& body, double R, int Q, double* gap) {
   return ring;
 }
 
-// The arm near the shoulder as a closed surface: its rings from the junction
-// (the body's armhole on the torso) to ring `rings`, each end closed by a fan
-// to its centre. #T by 9 (three corners a triangle).
-Eigen::Matrix<double, Eigen::Dynamic, 9> arm_tube(const std::vector<Points>& arm, int rings) {
+// The arm near the shoulder as a closed mesh: its rings from the junction (the
+// body's armhole on the torso) to ring `rings`, each end closed by a fan to its
+// centre.
+TriMesh arm_tube(const std::vector<Points>& arm, int rings) {
   rings = std::min(rings, int(arm.size()) - 1);
-  std::vector<std::array<Vec3, 3>> t;
-  for (int r = 0; r < rings; ++r) {
-    const int m = int(arm[r].rows());
+  const int m = int(arm[0].rows());
+  TriMesh t;
+  t.vertices.resize((rings + 1) * m + 2, 3);
+  for (int r = 0; r <= rings; ++r) t.vertices.middleRows(r * m, m) = arm[r];
+  const int c0 = (rings + 1) * m, c1 = c0 + 1;
+  t.vertices.row(c0) = arm[0].colwise().mean();
+  t.vertices.row(c1) = arm[rings].colwise().mean();
+  std::vector<std::array<int, 3>> f;
+  for (int r = 0; r < rings; ++r)
     for (int i = 0; i < m; ++i) {
-      const Vec3 a = arm[r].row(i), b = arm[r].row((i + 1) % m), c = arm[r + 1].row(i),
-                 d = arm[r + 1].row((i + 1) % m);
-      t.push_back({a, b, d}), t.push_back({a, d, c});
+      const int a = r * m + i, b = r * m + (i + 1) % m, c = a + m, d = b + m;
+      f.push_back({a, b, d}), f.push_back({a, d, c});
     }
-  }
-  for (int r : {0, rings}) {
-    const int m = int(arm[r].rows());
-    const Vec3 c = arm[r].colwise().mean().transpose();
-    for (int i = 0; i < m; ++i) t.push_back({arm[r].row(i), arm[r].row((i + 1) % m), c});
-  }
-  Eigen::Matrix<double, Eigen::Dynamic, 9> T(t.size(), 9);
-  for (std::size_t i = 0; i < t.size(); ++i)
-    for (int c = 0; c < 3; ++c) T.block<1, 3>(i, 3 * c) = t[i][c].transpose();
-  return T;
-}
-
-// True when p lies inside the closed surface: |generalized winding number| > 1/2
-// (the solid angles of its triangles, Van Oosterom-Strackee).
-bool inside_surface(const Eigen::Matrix<double, Eigen::Dynamic, 9>& T, const Vec3& p) {
-  double w = 0;
-  for (int i = 0; i < T.rows(); ++i) {
-    const Vec3 a = T.block<1, 3>(i, 0).transpose() - p, b = T.block<1, 3>(i, 3).transpose() - p,
-               c = T.block<1, 3>(i, 6).transpose() - p;
-    const double la = a.norm(), lb = b.norm(), lc = c.norm();
-    w += 2 * std::atan2(a.dot(b.cross(c)),
-                        la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb);
-  }
-  return std::abs(w) > 2 * kPi;
+  for (int i = 0; i < m; ++i) f.push_back({i, (i + 1) % m, c0});
+  for (int i = 0; i < m; ++i) f.push_back({rings * m + i, rings * m + (i + 1) % m, c1});
+  t.faces.resize(int(f.size()), 3);
+  for (std::size_t i = 0; i < f.size(); ++i) t.faces.row(i) << f[i][0], f[i][1], f[i][2];
+  return t;
 }
 
 struct Row {
@@ -1025,7 +1012,7 @@ class GarmentBuilder {
         if (S_.V[k] < Vac) continue;
         for (int dj = -span; dj <= span; ++dj) {
           const int j = ((jc + dj) % S_.N + S_.N) % S_.N;
-          if (!inside_surface(tube, S_.grid[k][j])) continue;
+          if (std::abs(winding_number(tube, S_.grid[k][j])) <= 0.5) continue;
           in_arm.emplace_back((side == 0 ? S_.Q + dj : S_.Q - dj) * S_.cs, S_.V[k]);
         }
       }

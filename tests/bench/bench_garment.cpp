@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "modeling/body/build_mesh.h"
+#include "modeling/body/check_mesh.h"
 #include "modeling/garment/make_garment.h"
 #include "modeling/synth/population.h"
 #include "modeling/synth/synthesize_body.h"
@@ -36,24 +37,11 @@ double quantile(std::vector<double> v, double q) {
   return v[std::min(v.size() - 1, std::size_t(q * double(v.size())))];
 }
 // How many of `cloth`'s vertices (every `step`-th) lie inside the closed mesh
-// `body`, and how many were looked at: |winding number| > 1/2 (solid angles of
-// its triangles, Van Oosterom-Strackee).
+// `body` (|generalized winding number| > 1/2), and how many were looked at.
 std::pair<int, int> count_inside(const TriMesh& body, const Points& cloth, int step) {
   int inside = 0, total = 0;
-  for (int v = 0; v < cloth.rows(); v += step) {
-    const Vec3 p = cloth.row(v).transpose();
-    double w = 0;
-    for (int f = 0; f < body.faces.rows(); ++f) {
-      const Vec3 a = body.vertices.row(body.faces(f, 0)).transpose() - p,
-                 b = body.vertices.row(body.faces(f, 1)).transpose() - p,
-                 c = body.vertices.row(body.faces(f, 2)).transpose() - p;
-      const double la = a.norm(), lb = b.norm(), lc = c.norm();
-      w += 2 * std::atan2(a.dot(b.cross(c)),
-                          la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb);
-    }
-    inside += std::abs(w / (4 * M_PI)) > 0.5;
-    ++total;
-  }
+  for (int v = 0; v < cloth.rows(); v += step, ++total)
+    inside += std::abs(winding_number(body, cloth.row(v).transpose())) > 0.5;
   return {inside, total};
 }
 double share_inside(const TriMesh& body, const Points& cloth, int step) {

@@ -75,6 +75,16 @@ TEST(CheckMesh, box_volume_and_area_are_exact) {
   EXPECT_NEAR(c.area_mm2, 2 * (100.0 * 200 + 200.0 * 300 + 100.0 * 300), 1e-6);
 }
 
+TEST(WindingNumber, is_one_inside_a_closed_mesh_and_zero_outside) {
+  TriMesh b = box(Vec3::Zero(), Vec3(100, 200, 300));
+  EXPECT_NEAR(winding_number(b, Vec3(50, 100, 150)), 1.0, 1e-9);
+  EXPECT_NEAR(winding_number(b, Vec3(99, 1, 299)), 1.0, 1e-9);
+  EXPECT_NEAR(winding_number(b, Vec3(101, 100, 150)), 0.0, 1e-9);
+  EXPECT_NEAR(winding_number(b, Vec3(-500, 900, -40)), 0.0, 1e-9);
+  b.faces.col(1).swap(b.faces.col(2));  // turned inwards
+  EXPECT_NEAR(winding_number(b, Vec3(50, 100, 150)), -1.0, 1e-9);
+}
+
 TEST(CheckMesh, inward_faces_give_negative_volume) {
   TriMesh b = box(Vec3::Zero(), Vec3(100, 200, 300));
   b.faces.col(1).swap(b.faces.col(2));

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "modeling/body/build_mesh.h"
+#include "modeling/body/check_mesh.h"
 #include "modeling/body/measure.h"
 #include "modeling/core/errors.h"
 #include "modeling/core/section_geometry.h"
@@ -412,22 +413,11 @@ TEST(MakeGarment, cloth_stays_outside_the_body_from_crotch_to_bust) {
 }
 
 // How many of a piece's vertices (every `step`-th) lie inside the closed mesh
-// `body`: |generalized winding number| > 1/2, and how many were looked at.
+// `body`, and how many were looked at.
 std::pair<int, int> vertices_inside(const TriMesh& body, const GarmentPiece& p, int step) {
   int inside = 0, total = 0;
-  for (int v = 0; v < p.mesh.vertices.rows(); v += step, ++total) {
-    const Vec3 x = p.mesh.vertices.row(v).transpose();
-    double w = 0;
-    for (int f = 0; f < body.faces.rows(); ++f) {
-      const Vec3 a = body.vertices.row(body.faces(f, 0)).transpose() - x,
-                 b = body.vertices.row(body.faces(f, 1)).transpose() - x,
-                 c = body.vertices.row(body.faces(f, 2)).transpose() - x;
-      const double la = a.norm(), lb = b.norm(), lc = c.norm();
-      w += 2 * std::atan2(a.dot(b.cross(c)),
-                          la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb);
-    }
-    inside += std::abs(w) > 2 * std::numbers::pi;
-  }
+  for (int v = 0; v < p.mesh.vertices.rows(); v += step, ++total)
+    inside += std::abs(winding_number(body, p.mesh.vertices.row(v).transpose())) > 0.5;
   return {inside, total};
 }
 
