@@ -517,6 +517,40 @@ struct Detector {
   void run();
 };
 
+// The knot of a V-shaped profile: the level k of the continuous two-line fit
+// g = g0 + a (k - z) below k, g0 + b (z - k) above, least squares over the
+// samples, k searched on a 0.25 mm grid between the samples' ends. The lowest
+// sample of a noisy V lies on its shallower side more often than not (more of
+// that side is near the bottom), by a few millimetres at the knee, whose girth
+// rises 3% over 40 mm above it and 5% over 110 mm below; the knot does not.
+// NaN when fewer than 6 samples, or when the fit is no V (a side descends).
+double v_knot(const std::vector<double>& z, const std::vector<double>& g) {
+  const int n = int(z.size());
+  if (n < 6) return kNaN;
+  const double lo = *std::min_element(z.begin(), z.end()), hi = *std::max_element(z.begin(), z.end());
+  double best = 1e300, at = kNaN;
+  for (double k = lo + 4; k <= hi - 4; k += 0.25) {
+    // Least squares in (g0, a, b) with basis 1, max(k - z, 0), max(z - k, 0).
+    Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d r = Eigen::Vector3d::Zero();
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector3d f(1, std::max(k - z[std::size_t(i)], 0.0), std::max(z[std::size_t(i)] - k, 0.0));
+      M += f * f.transpose(), r += f * g[std::size_t(i)];
+    }
+    if (std::abs(M.determinant()) < 1e-9) continue;
+    const Eigen::Vector3d x = M.ldlt().solve(r);
+    if (x[1] < 0 || x[2] < 0) continue;
+    double sse = 0;
+    for (int i = 0; i < n; ++i) {
+      const double e = x[0] + x[1] * std::max(k - z[std::size_t(i)], 0.0) + x[2] * std::max(z[std::size_t(i)] - k, 0.0) -
+                       g[std::size_t(i)];
+      sse += e * e;
+    }
+    if (sse < best) best = sse, at = k;
+  }
+  return at;
+}
+
 void Detector::run() {
   const Points& P = C.points();
   auto& V = out.values;
@@ -924,6 +958,18 @@ void Detector::run() {
     double thigh = 0, lower_thigh = 0, calf = 0, ankle_g = 0, knee_z = 0, ankle_z = 0;
     Vec2 ankle_c[2];
     bool knee_fb = false;
+    // The narrowest level, refined: the knot of a V fitted to slices 2 mm
+    // apart within `half` of the coarse minimum (and within [a, b]); the
+    // coarse level when the fit is no V.
+    auto refine_v = [&](double z0, double half, double a, double b, int side) {
+      std::vector<double> zs, gs;
+      for (double z = std::max(a, z0 - half); z <= std::min(b, z0 + half); z += 2) {
+        const Contour c = leg_slice(z, side);
+        if (c.ok) zs.push_back(z), gs.push_back(c.girth());
+      }
+      const double k = v_knot(zs, gs);
+      return std::isfinite(k) ? k : z0;
+    };
     for (int s = 0; s < 2; ++s) {
       const int side = s == 0 ? 1 : -1;
       std::vector<double> zz, gg;
@@ -948,9 +994,11 @@ void Detector::run() {
       // Knee: the narrowest leg between the calf and the lower thigh.
       auto [kg, kz] = argmin_in(0.24 * H, 0.33 * H);
       if (!std::isfinite(kz) || kz <= 0.241 * H || kz >= 0.329 * H) kz = 0.28 * H, knee_fb = true;
+      else kz = refine_v(kz, 32, 0.24 * H, 0.33 * H, side);
       knee_z += kz;
       calf += max_in(0.15 * H, std::min(0.32 * H, kz));
       auto [ag, az] = argmin_in(0.035 * H, 0.12 * H);
+      if (std::isfinite(az)) az = refine_v(az, 24, 0.035 * H, 0.12 * H, side);
       ankle_g += ag, ankle_z += az;
       leg_slice(az, side, &ankle_c[s]);
     }
@@ -961,8 +1009,8 @@ void Detector::run() {
     V["calf_girth"] = calf / 2;
     V["ankle_girth"] = ankle_g / 2;
     V["knee_height"] = knee_z;
-    landmark("knee", knee_z, knee_fb, knee_fb ? "§8 default: 28% of stature" : "narrowest leg between calf and thigh");
-    landmark("ankle", ankle_z, false, "narrowest leg above the foot");
+    landmark("knee", knee_z, knee_fb, knee_fb ? "§8 default: 28% of stature" : "knot of a V fitted to the leg's girths about the narrowest slice between calf and thigh");
+    landmark("ankle", ankle_z, false, "knot of a V fitted to the leg's girths about the narrowest slice above the foot");
     // The lower thigh section's level, as synthesis places it.
     const double zl = knee_z + 0.12 * (zc - knee_z);
     for (int s = 0; s < 2; ++s) {

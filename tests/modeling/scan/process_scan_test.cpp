@@ -96,8 +96,8 @@ TEST(ProcessScan, synthetic_man_with_arms_close_is_measured) {
 // 27 and 24 mm, bust 12 (a -12 mm bias), chest 20 and neck base 27 mm (a prior).
 TEST(ProcessScan, upper_body_girths_and_across_lengths) {
   const std::vector<std::string> names{"across_back", "across_front", "bust_girth", "chest_girth",
-                                       "neck_base_girth"};
-  std::map<std::string, double> mae;
+                                       "neck_base_girth", "knee_height", "lower_thigh_girth"};
+  std::map<std::string, double> mae, mean;
   int chest_within = 0, neck_base_within = 0;
   const Case cases[] = {make_case(Sex::female, 0), make_case(Sex::female, 2, 22, 7),
                         make_case(Sex::male, 1, 18), make_case(Sex::male, 3, 35, 9)};
@@ -106,6 +106,7 @@ TEST(ProcessScan, upper_body_girths_and_across_lengths) {
     for (const auto& n : names) {
       const double e = r.measured.values[n] - c.truth.measured.values[n];
       mae[n] += std::abs(e) / 4;
+      mean[n] += e / 4;
       if (n == "chest_girth" && std::abs(e) < 12) ++chest_within;
       if (n == "neck_base_girth" && std::abs(e) < 10) ++neck_base_within;
       std::printf("%s %+.1f  ", n.c_str(), e);
@@ -128,6 +129,13 @@ TEST(ProcessScan, upper_body_girths_and_across_lengths) {
   // misplaced and reads 80 mm long (it was the mean under 10 mm before the
   // synthesis change above).
   EXPECT_GE(neck_base_within, 3);
+  // The knee is the knot of a V fitted to the leg's girths about the narrowest
+  // slice: the narrowest slice itself lay on the V's shallower side, a mean
+  // 4.7 mm low on bench_scan's 100 bodies (-2.1 to -7.4 mm on these four),
+  // and the lower thigh, placed from the knee, 5 mm thin.
+  EXPECT_LT(std::abs(mean["knee_height"]), 2);
+  EXPECT_LT(mae["knee_height"], 2.5);
+  EXPECT_LT(std::abs(mean["lower_thigh_girth"]), 2.5);
 }
 
 TEST(ProcessScan, metres_and_y_up_give_the_same_body) {
