@@ -1663,11 +1663,13 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
     // The target radii at the ring's own angles.
     std::vector<double> angles(S), target(S);
     for (int j = 0; j < S; ++j) angles[j] = 2 * kPi * j / S, target[j] = radius_at(c.polar, angles[j]);
-    // The upper torso rings: the slice's own contour at the ring's angles.
-    // (Binned again into the ring's fewer sectors, its 96 samples leave sectors
-    // of one sample, which count as holes, and the chords that fill them fall
-    // inside the bust.)
-    if (upper) target = polar_resample(slice, angles);
+    // The torso rings: the slice's own contour at the ring's angles. Binned
+    // again into the ring's fewer sectors (a sector per three of its 96
+    // samples, so 32), it leaves sectors of one sample, which count as holes
+    // under the bust, and everywhere a contour of chords between sector
+    // middles, which cut the buttocks' curve: the hip ring fitted to them
+    // came out a mean 8.1 mm short in girth on bench_scan's 100 bodies.
+    if (part == 0) target = polar_resample(slice, angles);
     // A contour far from the synthesised one is a wrong slice: keep synthesis.
     // On the torso, synthesis only guesses some girths (the natural waist from
     // the navel's, the underbust from the bust's), so the synthesised section is

@@ -96,7 +96,7 @@ TEST(ProcessScan, synthetic_man_with_arms_close_is_measured) {
 // 27 and 24 mm, bust 12 (a -12 mm bias), chest 20 and neck base 27 mm (a prior).
 TEST(ProcessScan, upper_body_girths_and_across_lengths) {
   const std::vector<std::string> names{"across_back", "across_front", "bust_girth", "chest_girth",
-                                       "neck_base_girth", "knee_height", "lower_thigh_girth"};
+                                       "neck_base_girth", "knee_height", "lower_thigh_girth", "hip_girth"};
   std::map<std::string, double> mae, mean;
   int chest_within = 0, neck_base_within = 0;
   const Case cases[] = {make_case(Sex::female, 0), make_case(Sex::female, 2, 22, 7),
@@ -136,6 +136,10 @@ TEST(ProcessScan, upper_body_girths_and_across_lengths) {
   EXPECT_LT(std::abs(mean["knee_height"]), 2);
   EXPECT_LT(mae["knee_height"], 2.5);
   EXPECT_LT(std::abs(mean["lower_thigh_girth"]), 2.5);
+  // The torso rings are fitted to the slice's own contour: binned again into
+  // the ring's sectors, its chords cut the buttocks' curve (9.0 mm here, the
+  // second woman's 27 mm short; 4.4 mm now).
+  EXPECT_LT(mae["hip_girth"], 6);
 }
 
 TEST(ProcessScan, metres_and_y_up_give_the_same_body) {
