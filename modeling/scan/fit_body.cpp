@@ -1670,6 +1670,19 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
     // middles, which cut the buttocks' curve: the hip ring fitted to them
     // came out a mean 8.1 mm short in girth on bench_scan's 100 bodies.
     if (part == 0) target = polar_resample(slice, angles);
+    // A limb's likewise: its contour in finer sectors (96 at most, about five
+    // points each), at the ring's angles. The ring's own sectors' middles lie
+    // half a sector off its angles, and the chords between them cut a convex
+    // limb: 2 mm of girth on a forearm's 24 (bench_scan: forearm -3.8 mm).
+    if (part != 0) {
+      const Contour fine = contour_of(q, 96, true);
+      if (fine.ok) {
+        Points2 poly = polygon(fine.polar);
+        poly.col(0).array() += fine.centre.x() - c.centre.x();
+        poly.col(1).array() += fine.centre.y() - c.centre.y();
+        target = polar_resample(poly, angles);
+      }
+    }
     // A contour far from the synthesised one is a wrong slice: keep synthesis.
     // On the torso, synthesis only guesses some girths (the natural waist from
     // the navel's, the underbust from the bust's), so the synthesised section is
