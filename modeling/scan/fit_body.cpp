@@ -1650,6 +1650,23 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
         return !d.on_arm(x);
       });
       if (q.rows() < 20) continue;
+      // An arm hanging close to the torso: the slab about its axis also holds
+      // the chest's or back's surface beside it. Only the connected part
+      // nearest the section's centre is the arm.
+      if (is_arm) {
+        const auto comps = components(q, 6);
+        int best = -1;
+        double nearest = 1e18;
+        for (int k = 0; k < int(comps.size()); ++k) {
+          if (comps[std::size_t(k)].members.size() < 20) continue;
+          const Vec2 lo = comps[std::size_t(k)].lo, hi = comps[std::size_t(k)].hi;
+          // Distance of the centre from the part's bounding box.
+          const double dx = std::max({lo.x(), -hi.x(), 0.0}), dy = std::max({lo.y(), -hi.y(), 0.0});
+          if (std::hypot(dx, dy) < nearest) nearest = std::hypot(dx, dy), best = k;
+        }
+        if (best < 0) continue;
+        if (comps.size() > 1) q = rows_of(q, comps[std::size_t(best)].members);
+      }
     }
     // Limbs: the section moves onto the scan's limb (its centre in the plane).
     Contour c = contour_of(q, S, part != 0);

@@ -142,6 +142,18 @@ TEST(ProcessScan, upper_body_girths_and_across_lengths) {
   EXPECT_LT(mae["hip_girth"], 6);
 }
 
+// Arms hanging close (15 degrees): the slab about the upper arm's axis also
+// held the chest's surface beside it, and these two women's upper arm girths
+// read 70 mm long. Only the slab's part nearest the section's centre is the arm.
+TEST(ProcessScan, upper_arm_of_arms_hanging_close_keeps_the_chest_out) {
+  for (const int index : {3, 5}) {
+    const Case c = make_case(Sex::female, index, 15);
+    const ScanResult r = process_scan(c.scan.points, {}, "arms_close.ply");
+    EXPECT_NEAR(r.measured.values["upper_arm_girth"], c.truth.measured.values["upper_arm_girth"], 6)
+        << "woman " << index;
+  }
+}
+
 TEST(ProcessScan, metres_and_y_up_give_the_same_body) {
   const Case c = make_case(Sex::female, 2);
   const ScanResult mm = process_scan(c.scan.points, {}, "mm.ply");
