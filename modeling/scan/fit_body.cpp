@@ -1661,8 +1661,8 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
           if (comps[std::size_t(k)].members.size() < 20) continue;
           const Vec2 lo = comps[std::size_t(k)].lo, hi = comps[std::size_t(k)].hi;
           // Distance of the centre from the part's bounding box.
-          const double dx = std::max({lo.x(), -hi.x(), 0.0}), dy = std::max({lo.y(), -hi.y(), 0.0});
-          if (std::hypot(dx, dy) < nearest) nearest = std::hypot(dx, dy), best = k;
+          const double dist = std::hypot(std::max({lo.x(), -hi.x(), 0.0}), std::max({lo.y(), -hi.y(), 0.0}));
+          if (dist < nearest) nearest = dist, best = k;
         }
         if (best < 0) continue;
         if (comps.size() > 1) q = rows_of(q, comps[std::size_t(best)].members);
@@ -1679,7 +1679,7 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
     fit.samples = S - fit.holes;
     // The target radii at the ring's own angles.
     std::vector<double> angles(S), target(S);
-    for (int j = 0; j < S; ++j) angles[j] = 2 * kPi * j / S, target[j] = radius_at(c.polar, angles[j]);
+    for (int j = 0; j < S; ++j) angles[j] = 2 * kPi * j / S;
     // The torso rings: the slice's own contour at the ring's angles. Binned
     // again into the ring's fewer sectors (a sector per three of its 96
     // samples, so 32), it leaves sectors of one sample, which count as holes
@@ -1691,13 +1691,13 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
     // points each), at the ring's angles. The ring's own sectors' middles lie
     // half a sector off its angles, and the chords between them cut a convex
     // limb: 2 mm of girth on a forearm's 24 (bench_scan: forearm -3.8 mm).
+    // (Both contours are centred on the same points' bounding box.)
     if (part != 0) {
       const Contour fine = contour_of(q, 96, true);
       if (fine.ok) {
-        Points2 poly = polygon(fine.polar);
-        poly.col(0).array() += fine.centre.x() - c.centre.x();
-        poly.col(1).array() += fine.centre.y() - c.centre.y();
-        target = polar_resample(poly, angles);
+        target = polar_resample(polygon(fine.polar), angles);
+      } else {
+        for (int j = 0; j < S; ++j) target[j] = radius_at(c.polar, angles[j]);
       }
     }
     // A contour far from the synthesised one is a wrong slice: keep synthesis.
