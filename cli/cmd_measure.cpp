@@ -148,6 +148,10 @@ void print_tables(const MeasureArgs& args, const ScanResult& r) {
     for (const SectionFit& s : rep.sections)
       out += fmt::format("  {:<28} {:>7} {:>6} {:>8.2f} {:>8.2f}\n", s.name, s.samples, s.holes,
                          s.rms_mm, s.max_mm);
+    out += fmt::format("  {:<28} {:>9} {:>9}  {}\n", "girth at its extreme", "value", "level", "sought over");
+    for (const ExtremalGirth& g : rep.extremal_girths)
+      out += fmt::format("  {:<28} {:>9} {:>9}  {}\n", g.name, value_text(g.value_mm), value_text(g.level_mm),
+                         g.range);
   }
   std::cout << out;
 }

@@ -750,6 +750,10 @@ void Detector::run() {
   // Armpits (§6, rule 3): above the level where an arm parts from the torso, the
   // lowest point of the bridge between them.
   double z_ax = kNaN;
+  // The lower armpit: a gap is sometimes followed above its crease, over the
+  // vault's sparse points (60 mm on one MakeHuman woman's left side, 48 mm on a
+  // synthetic man's), and ends short of it by much less.
+  double z_ax_low = kNaN;
   {
     double zs[2];
     for (int s = 0; s < 2; ++s) {
@@ -806,6 +810,7 @@ void Detector::run() {
       zs[s] = apex + wedge_rest(narrowing, apex);
     }
     z_ax = 0.5 * (zs[0] + zs[1]);
+    z_ax_low = std::min(zs[0], zs[1]);
     V["axilla_height"] = z_ax;
     landmark("armpit_left", zs[0], false, "§6 rule 3: top of the gap between arm and torso");
     landmark("armpit_right", zs[1], false, "§6 rule 3: top of the gap between arm and torso");
@@ -953,9 +958,23 @@ void Detector::run() {
     landmark("omphalion", z_om, fb, rule);
   }
 
+  // The torso's girths at their extremes (ExtremalGirth), on the same slices.
+  {
+    double hip = -1, z_h = kNaN;
+    for (const auto& l : torso)
+      if (l.z >= zc + 0.01 * H && l.z <= z_waist && l.girth > hip) hip = l.girth, z_h = l.z;
+    double waist = 1e18, z_w = kNaN;
+    for (const auto& l : torso)
+      if (l.z > z_h && l.z <= z_ax_low - 0.12 * H && l.girth < waist) waist = l.girth, z_w = l.z;
+    out.extremal.push_back({"bust_girth_max", V["bust_girth"], z_bust, "torso, the 12% of stature below the armpits"});
+    if (std::isfinite(z_w)) out.extremal.push_back({"waist_girth_min", waist, z_w, "torso, from the largest hip to the bust's range (12% of stature below the lower armpit)"});
+    if (std::isfinite(z_h)) out.extremal.push_back({"hip_girth_max", hip, z_h, "torso, from 1% of stature above the crotch to the natural waist"});
+  }
+
   // Legs: thigh, knee, calf and ankle on each leg's horizontal slices.
   {
     double thigh = 0, lower_thigh = 0, calf = 0, ankle_g = 0, knee_z = 0, ankle_z = 0;
+    double thigh_max = 0, calf_max = 0, thigh_max_z = 0, calf_max_z = 0;
     Vec2 ankle_c[2];
     bool knee_fb = false;
     // The narrowest level, refined: the knot of a V fitted to slices 2 mm
@@ -990,7 +1009,18 @@ void Detector::run() {
           if (zz[i] >= a && zz[i] <= b && gg[i] < m) m = gg[i], at = zz[i];
         return std::pair{m, at};
       };
+      auto argmax_in = [&](double a, double b) {
+        double m = 0, at = kNaN;
+        for (std::size_t i = 0; i < zz.size(); ++i)
+          if (zz[i] >= a && zz[i] <= b && gg[i] > m) m = gg[i], at = zz[i];
+        return std::pair{m, at};
+      };
       thigh += max_in(zc - 0.06 * H, zc - 0.025 * H);
+      {
+        const auto [tm, tz] = argmax_in(zc - 0.06 * H, zc - 0.01 * H);
+        const auto [cm, cz] = argmax_in(0.15 * H, 0.32 * H);
+        thigh_max += tm / 2, thigh_max_z += tz / 2, calf_max += cm / 2, calf_max_z += cz / 2;
+      }
       // Knee: the narrowest leg between the calf and the lower thigh.
       auto [kg, kz] = argmin_in(0.24 * H, 0.33 * H);
       if (!std::isfinite(kz) || kz <= 0.241 * H || kz >= 0.329 * H) kz = 0.28 * H, knee_fb = true;
@@ -1007,6 +1037,8 @@ void Detector::run() {
       throw InvalidInputError("no ankles above the soles: the scan is cut off above the feet");
     V["thigh_girth"] = thigh / 2;
     V["calf_girth"] = calf / 2;
+    out.extremal.push_back({"thigh_girth_max", thigh_max, thigh_max_z, "each leg, from 6% to 1% of stature below the crotch; mean of both"});
+    out.extremal.push_back({"calf_girth_max", calf_max, calf_max_z, "each leg, from 15% to 32% of stature; mean of both"});
     V["ankle_girth"] = ankle_g / 2;
     V["knee_height"] = knee_z;
     landmark("knee", knee_z, knee_fb, knee_fb ? "§8 default: 28% of stature" : "knot of a V fitted to the leg's girths about the narrowest slice between calf and thigh");

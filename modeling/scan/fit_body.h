@@ -37,6 +37,7 @@ struct CloudMeasures {
   std::array<Vec3, 2> arm_dir{};     ///< each arm's direction, shoulder to hand
   std::array<double, 2> arm_radius{};  ///< each upper arm's radius, mm
   std::vector<LandmarkReport> landmarks;
+  std::vector<ExtremalGirth> extremal;  ///< bust, waist, hip, thigh and calf at their extremes
 };
 
 /// \brief Key features and measurements of an oriented scan.

@@ -29,6 +29,9 @@ nlohmann::json ScanReport::to_json() const {
   for (const auto& s : sections)
     sec.push_back({{"name", s.name}, {"samples", s.samples}, {"holes", s.holes},
                    {"rms_mm", s.rms_mm}, {"max_mm", s.max_mm}});
+  auto& ext = j["extremal_girths"] = nlohmann::json::array();
+  for (const auto& g : extremal_girths)
+    ext.push_back({{"name", g.name}, {"value_mm", g.value_mm}, {"level_mm", g.level_mm}, {"range", g.range}});
   j["seconds"] = seconds;
   return j;
 }
@@ -72,6 +75,7 @@ ScanResult process_scan(const Points& raw, const ScanOptions& opts, const std::s
     rep.facing_deg = o.facing_deg;
     const CloudMeasures cm = measure_cloud(o.points);
     rep.landmarks = cm.landmarks;
+    rep.extremal_girths = cm.extremal;
     out.model = fit_feature_model(o.points, cm, &rep.sections);
     out.measured = measure(out.model);
     out.model.landmarks = out.measured.landmarks;

@@ -38,6 +38,18 @@ struct LandmarkReport {
   std::string rule;         ///< which rule found it, or why it fell back
 };
 
+/// A girth at an extreme over a range of horizontal slices: how a slicing
+/// program or a tape moved up and down finds "the largest hip" or "the
+/// smallest waist" (the MakeHuman references' definitions, data README). The
+/// catalogue's girths are taken at landmarks instead (ANSUR's definitions):
+/// the hip at the buttocks' greatest protrusion, the calf above the knee.
+struct ExtremalGirth {
+  std::string name;         ///< e.g. "hip_girth_max"
+  double value_mm = 0;      ///< the slice's convex-hull perimeter (a tape bridges hollows)
+  double level_mm = 0;      ///< the slice's height above the soles
+  std::string range;        ///< where it was sought
+};
+
 /// Fit quality of one section.
 struct SectionFit {
   std::string name;
@@ -61,6 +73,7 @@ struct ScanReport {
   double facing_deg = 0;            ///< where the body faced in the input
   std::vector<LandmarkReport> landmarks;
   std::vector<SectionFit> sections;
+  std::vector<ExtremalGirth> extremal_girths;
   double seconds = 0;               ///< wall time of the whole pipeline
   nlohmann::json to_json() const;
   std::string brief_report() const;

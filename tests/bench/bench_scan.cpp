@@ -514,6 +514,23 @@ json accuracy(const Args& args) {
 
 // ---- (b) the MakeHuman scans ------------------------------------------------------------
 
+// The reference's definition of each compared measurement (data README): the
+// extremal girths of the scan report where it takes a girth at an extreme, the
+// catalogue's measurement otherwise. The catalogue's own girths (ANSUR's,
+// at landmarks) are printed beside them for information.
+double reference_value(const ScanResult& r, const std::string& name) {
+  static const std::map<std::string, std::string> extremal{{"bust_girth", "bust_girth_max"},
+                                                           {"waist_girth", "waist_girth_min"},
+                                                           {"hip_girth", "hip_girth_max"},
+                                                           {"thigh_girth", "thigh_girth_max"},
+                                                           {"calf_girth", "calf_girth_max"}};
+  const auto it = extremal.find(name);
+  if (it == extremal.end()) return r.measured.values[name];
+  for (const ExtremalGirth& g : r.report.extremal_girths)
+    if (g.name == it->second) return g.value_mm;
+  return NAN;
+}
+
 json makehuman(const Args& args) {
   const std::vector<std::string> names{"stature", "crotch_height", "bust_girth", "waist_girth",
                                        "hip_girth", "thigh_girth", "calf_girth"};
@@ -529,11 +546,15 @@ json makehuman(const Args& args) {
   }
   std::sort(scans.begin(), scans.end());
   const Catalogue& cat = builtin_catalogue();
-  std::map<std::string, std::vector<double>> errs;
+  // [0] the reference's definitions (judged), [1] the catalogue's.
+  std::map<std::string, std::vector<double>> errs[2];
   json bodies = json::array();
-  fmt::print("{:<18}", "scan");
-  for (const auto& n : names) fmt::print(" {:>14}", n);
-  fmt::print("\n");
+  std::string table[2];
+  for (auto& t : table) {
+    t = fmt::format("{:<18}", "scan");
+    for (const auto& n : names) t += fmt::format(" {:>14}", n);
+    t += "\n";
+  }
   for (const fs::path& scan : scans) {
     const std::string stem = scan.filename().string().substr(0, scan.filename().string().size() - 9);
     json truth;
@@ -542,35 +563,45 @@ json makehuman(const Args& args) {
       truth = json::parse(in)["truth_mm"];
     }
     json entry = {{"scan", stem}};
-    fmt::print("{:<18}", stem);
+    for (auto& t : table) t += fmt::format("{:<18}", stem);
     try {
       const ScanResult r = process_scan(read_scan(scan).points, {}, scan.filename().string());
       for (const auto& n : names) {
-        const double ours = r.measured.values[n], t = truth.value(n, NAN);
-        const double e = ours - t;
-        if (std::isfinite(e)) errs[n].push_back(e);
-        entry["measured_mm"][n] = std::isfinite(ours) ? json(ours) : json(nullptr);
-        entry["error_mm"][n] = std::isfinite(e) ? json(e) : json(nullptr);
-        fmt::print(" {:>14}", std::isfinite(e) ? fmt::format("{:+.1f}", e) : "-");
+        const double t = truth.value(n, NAN);
+        const double ours[2] = {reference_value(r, n), r.measured.values[n]};
+        for (int d = 0; d < 2; ++d) {
+          const double e = ours[d] - t;
+          if (std::isfinite(e)) errs[d][n].push_back(e);
+          const char* key[2] = {"reference_definition", "catalogue_definition"};
+          entry[key[d]]["measured_mm"][n] = std::isfinite(ours[d]) ? json(ours[d]) : json(nullptr);
+          entry[key[d]]["error_mm"][n] = std::isfinite(e) ? json(e) : json(nullptr);
+          table[d] += fmt::format(" {:>14}", std::isfinite(e) ? fmt::format("{:+.1f}", e) : "-");
+        }
       }
-      fmt::print("\n");
+      for (auto& t : table) t += "\n";
     } catch (const std::exception& e) {
       entry["error"] = e.what();
-      fmt::print(" failed: {}\n", reason(e.what(), scan.filename().string()));
+      for (auto& t : table) t += fmt::format(" failed: {}\n", reason(e.what(), scan.filename().string()));
     }
     bodies.push_back(entry);
   }
-  json mae = json::object();
-  fmt::print("{:<18}", "MAE (allowance)");
-  for (const auto& n : names) {
-    const double allowance = cat.measurements[std::size_t(cat.index(n))].iso_allowance;
-    const ErrorStats s = error_stats(errs[n], allowance);
-    mae[n] = {{"n", s.n}, {"mae_mm", std::isfinite(s.mae) ? json(s.mae) : json(nullptr)},
-              {"iso_allowance_mm", allowance}, {"inside", s.n > 0 && s.mae_inside}};
-    fmt::print(" {:>14}", s.n ? fmt::format("{:.1f} ({:g}){}", s.mae, allowance, s.mae_inside ? "" : "!") : "-");
+  json mae[2] = {json::object(), json::object()};
+  for (int d = 0; d < 2; ++d) {
+    table[d] += fmt::format("{:<18}", "MAE (allowance)");
+    for (const auto& n : names) {
+      const double allowance = cat.measurements[std::size_t(cat.index(n))].iso_allowance;
+      const ErrorStats s = error_stats(errs[d][n], allowance);
+      mae[d][n] = {{"n", s.n}, {"mae_mm", std::isfinite(s.mae) ? json(s.mae) : json(nullptr)},
+                   {"iso_allowance_mm", allowance}, {"inside", s.n > 0 && s.mae_inside}};
+      table[d] += fmt::format(" {:>14}", s.n ? fmt::format("{:.1f} ({:g}){}", s.mae, allowance, s.mae_inside ? "" : "!") : "-");
+    }
+    table[d] += "\n";
   }
-  fmt::print("\n");
-  return {{"scans", bodies}, {"mae", mae}};
+  fmt::print("errors against the reference, in its definitions (girths at their extremes, the scan "
+             "report's extremal girths):\n{}", table[0]);
+  fmt::print("\nfor information, the catalogue's girths (ANSUR's definitions, at landmarks: the hip at "
+             "the buttocks, the calf above the knee):\n{}", table[1]);
+  return {{"scans", bodies}, {"mae", mae[0]}, {"mae_catalogue_definitions", mae[1]}};
 }
 
 // ---- (c) timing ----------------------------------------------------------------------

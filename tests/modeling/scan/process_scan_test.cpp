@@ -369,5 +369,32 @@ TEST(ProcessScan, makehuman_woman_bust_below_the_arms_and_natural_waist) {
   EXPECT_NEAR(r.measured.values["waist_girth"], t["waist_girth"].get<double>(), 20);
 }
 
+// The reference's girths are extremes over ranges of slices (data README): the
+// scan report's extremal girths take them so, each within its ISO allowance.
+// On this woman the gap under the left arm is followed 60 mm above her armpit
+// (over the sparse points of the vault): the waist's range ends under the lower.
+TEST(ProcessScan, makehuman_extremal_girths_and_armpits) {
+  SARTOR_REQUIRE_SHARED_DATA(data);
+  const auto base = data / "makehuman" / "mh_dev02_female";
+  const ScanResult r = process_scan(read_scan(base.string() + ".scan.ply").points, {}, "mh_dev02_female");
+  nlohmann::json j;
+  std::ifstream(base.string() + ".json") >> j;
+  const auto& t = j["truth_mm"];
+  double lower_armpit = 1e9;
+  for (const LandmarkReport& l : r.report.landmarks)
+    if (l.name == "armpit_left" || l.name == "armpit_right") lower_armpit = std::min(lower_armpit, l.value_mm);
+  EXPECT_NEAR(lower_armpit, t["axilla_height"].get<double>(), 10);
+  std::map<std::string, double> ext;
+  for (const ExtremalGirth& g : r.report.extremal_girths) ext[g.name] = g.value_mm;
+  ASSERT_EQ(ext.size(), 5u);
+  EXPECT_NEAR(ext["bust_girth_max"], t["bust_girth"].get<double>(), 9);
+  EXPECT_NEAR(ext["waist_girth_min"], t["waist_girth"].get<double>(), 9);
+  EXPECT_NEAR(ext["hip_girth_max"], t["hip_girth"].get<double>(), 9);
+  EXPECT_NEAR(ext["thigh_girth_max"], t["thigh_girth"].get<double>(), 4);
+  EXPECT_NEAR(ext["calf_girth_max"], t["calf_girth"].get<double>(), 4);
+  // The catalogue's hip is the buttocks' (ANSUR's), above the reference's.
+  EXPECT_LT(r.measured.values["hip_girth"], ext["hip_girth_max"]);
+}
+
 }  // namespace
 }  // namespace sartor::modeling
