@@ -247,6 +247,25 @@ struct Contour {
   int points = 0;
   bool ok = false;
   double girth() const { return hull_perimeter(polygon(polar)); }
+  // The girth of a round contour (a neck, a head, an arm), its radii first
+  // smoothed twice by (1/4, 1/2, 1/4) over neighbouring sectors. Each sector's
+  // radius carries the range noise of its few points, and the hull of a
+  // jagged polygon is longer than the surface's: +3 mm of neck girth per mm of
+  // noise on a synthetic woman (1 mm: +2.5 -> +0.5 smoothed; 0 mm: +0.4 both).
+  // A torso's contour keeps its sharp features (the bust points, whose radii
+  // a smoothing lowers), a leg's its own (the thigh's read 2 mm short).
+  double round_girth() const {
+    Polar p = polar;
+    const int B = p.bins();
+    for (int pass = 0; pass < 2; ++pass) {
+      std::vector<double> r(std::size_t(B), 0.0);
+      for (int j = 0; j < B; ++j)
+        r[std::size_t(j)] = 0.25 * p.r[std::size_t((j + B - 1) % B)] + 0.5 * p.r[std::size_t(j)] +
+                            0.25 * p.r[std::size_t((j + 1) % B)];
+      p.r = std::move(r);
+    }
+    return hull_perimeter(polygon(p));
+  }
   // Extents along u and v.
   double extent_u() const {
     const Points2 q = polygon(polar);
@@ -1189,7 +1208,7 @@ void Detector::run() {
     // little of a section for a contour: that girth is then synthesis's prior,
     // flagged (a head above the neck is still required below).
     if (c.ok) {
-      V["neck_base_girth"] = c.girth();
+      V["neck_base_girth"] = c.round_girth();
       neck_half = 0.5 * c.extent_v();
     }
     const double hs = H / 1700.0;
@@ -1201,12 +1220,12 @@ void Detector::run() {
       // The girth square to the neck's axis, which the plane of the neck points
       // only approximates: the least over tilts of up to 12 degrees about the
       // lateral axis (an oblique cut is longer).
-      double neck_g = m.girth();
+      double neck_g = m.round_girth();
       for (double tilt : {-12.0, -6.0, 6.0, 12.0}) {
         const Eigen::AngleAxisd turn(tilt * kPi / 180, Vec3::UnitY());
         const Plane pt = plane_with(pm.c, turn * nb_n, turn * d);
         const Contour mt = contour_of(slab(C, pt, 2.0, std::min(0.05 * H, 0.7 * d.norm())));
-        if (mt.ok && mt.polar.holes <= m.polar.holes + mt.polar.bins() / 8) neck_g = std::min(neck_g, mt.girth());
+        if (mt.ok && mt.polar.holes <= m.polar.holes + mt.polar.bins() / 8) neck_g = std::min(neck_g, mt.round_girth());
       }
       V["neck_girth"] = neck_g;
       // A neck base no larger than the mid-neck, or half as large again, is a
@@ -1224,7 +1243,7 @@ void Detector::run() {
       const auto comps = components(q, 8);
       const Contour c = contour_of(rows_of(q, comps[0].members));
       if (!c.ok) continue;
-      const double g = c.girth();
+      const double g = c.round_girth();
       if (g > best) best = g, len = c.extent_u(), br = c.extent_v();
     }
     if (best <= 0) throw InvalidInputError("no head found above the neck");
@@ -1354,7 +1373,7 @@ void Detector::run() {
         // Only the arm: not the hip or the thigh beside the hand.
         Contour c = contour_of(slab(C, pl, 2.0, std::min(0.045 * H, 1.5 * a.r)), 48);
         if (!c.ok) continue;
-        tt.push_back(t), gg.push_back(c.girth()), ww.push_back(std::max(c.extent_u(), c.extent_v()));
+        tt.push_back(t), gg.push_back(c.round_girth()), ww.push_back(std::max(c.extent_u(), c.extent_v()));
         cs.push_back(c);
       }
       (void)up_out;

@@ -369,6 +369,30 @@ TEST(ProcessScan, makehuman_woman_bust_below_the_arms_and_natural_waist) {
   EXPECT_NEAR(r.measured.values["waist_girth"], t["waist_girth"].get<double>(), 20);
 }
 
+// The hull of a contour whose sector radii carry the range noise is longer
+// than the surface: from no noise to 2 mm, the neck and head grew by 10 and
+// 3 mm before the round contours' radii were smoothed (the woman of the first
+// test).
+TEST(ProcessScan, round_girths_do_not_grow_with_range_noise) {
+  const auto people = sample_people(builtin_population(), Sex::female, 1, 21);
+  const SynthesisResult truth = synthesize_body(people[0], {.arm_abduction_deg = 30});
+  const auto& t = truth.measured.values;
+  std::map<std::string, double> at[2];
+  for (int k = 0; k < 2; ++k) {
+    ScanSimOptions o;
+    o.range_noise_mm = 2.0 * k;
+    const ScanSimResult scan = simulate_scan(build_mesh(truth.model), o, 5);
+    auto m = process_scan(scan.points, {}, "noisy").measured.values;
+    for (const char* n : {"neck_girth", "head_girth"}) {
+      at[k][n] = m[n];
+      EXPECT_NEAR(m[n], t[n], 6) << n << ", " << 2 * k << " mm of noise";
+    }
+  }
+  // Was +10.3 and +3.2 mm; now +4.6 and +0.3.
+  EXPECT_LT(at[1]["neck_girth"] - at[0]["neck_girth"], 7.0);
+  EXPECT_LT(at[1]["head_girth"] - at[0]["head_girth"], 2.0);
+}
+
 // The reference's girths are extremes over ranges of slices (data README): the
 // scan report's extremal girths take them so, each within its ISO allowance.
 // On this woman the gap under the left arm is followed 60 mm above her armpit
