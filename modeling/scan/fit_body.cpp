@@ -367,6 +367,22 @@ Slab rows_of(const Slab& q, const std::vector<int>& rows) {
   return out;
 }
 
+// The connected part (6 mm grid, 20 points or more) of a slab nearest the
+// plane's centre (its bounding box's distance from it); empty when none.
+Slab nearest_part(const Slab& q) {
+  const auto comps = components(q, 6);
+  if (comps.size() == 1) return q;
+  int best = -1;
+  double nearest = 1e18;
+  for (int k = 0; k < int(comps.size()); ++k) {
+    if (comps[std::size_t(k)].members.size() < 20) continue;
+    const Vec2 lo = comps[std::size_t(k)].lo, hi = comps[std::size_t(k)].hi;
+    const double dist = std::hypot(std::max({lo.x(), -hi.x(), 0.0}), std::max({lo.y(), -hi.y(), 0.0}));
+    if (dist < nearest) nearest = dist, best = k;
+  }
+  return best < 0 ? Slab(0, 3) : rows_of(q, comps[std::size_t(best)].members);
+}
+
 // ---- the crotch crease ------------------------------------------------------------
 
 // The height of the crotch crease from the mid-sagittal points near it, in bins
@@ -1371,7 +1387,12 @@ void Detector::run() {
       for (double t = 0.12 * t_end; t < 0.98 * t_end; t += 8) {
         const Plane pl = plane_with(top + t * a.d, a.d, Vec3::UnitX());
         // Only the arm: not the hip or the thigh beside the hand.
-        Contour c = contour_of(slab(C, pl, 2.0, std::min(0.045 * H, 1.5 * a.r)), 48);
+        Slab q = slab(C, pl, 2.0, std::min(0.045 * H, 1.5 * a.r));
+        // An arm hanging close: the slab also holds the torso beside it, whose
+        // girth once made a synthetic man's biceps (and synthesis's elbow from
+        // it) 60 mm too large. The connected part nearest the axis is the arm.
+        if (q.rows() >= 20) q = nearest_part(q);
+        Contour c = contour_of(q, 48);
         if (!c.ok) continue;
         tt.push_back(t), gg.push_back(c.round_girth()), ww.push_back(std::max(c.extent_u(), c.extent_v()));
         cs.push_back(c);
@@ -1429,13 +1450,21 @@ void Detector::run() {
       upper += (acro[s] - (top + te * a.d)).norm();
       arm_len += (acro[s] - (top + tw * a.d)).norm();
       wrist += gg[iw];
-      double bmax = 0, fmax = 0, hw = 0;
+      double fmax = 0, hw = 0;
       for (std::size_t i = 0; i < tt.size(); ++i) {
-        if (tt[i] < te) bmax = std::max(bmax, gg[i]);
-        else if (tt[i] < tw) fmax = std::max(fmax, gg[i]);
-        else hw = std::max(hw, ww[i]);
+        if (tt[i] >= te && tt[i] < tw) fmax = std::max(fmax, gg[i]);
+        else if (tt[i] >= tw) hw = std::max(hw, ww[i]);
       }
-      biceps += bmax, forearm += fmax, hand_br += hw;
+      // Synthesis's upper arm ring lies half-way down the upper arm with 0.9 of
+      // the flexed biceps' girth: the girth there, over 0.9. (The largest girth
+      // above the elbow is the deltoid's, or the shoulder's where the slab
+      // reaches the torso: 40-70 mm over, which made the elbows synthesis
+      // derives from it as much too large where their own slices are refused.)
+      std::size_t im = 0;
+      for (std::size_t i = 0; i < tt.size(); ++i)
+        if (std::abs(tt[i] - 0.5 * te) < std::abs(tt[im] - 0.5 * te)) im = i;
+      biceps += gg[im] / 0.9;
+      forearm += fmax, hand_br += hw;
       hand_len += t_end - tw;
     }
     for (int s = 0; s < 2; ++s)
@@ -1705,27 +1734,14 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
       // the chest's or back's surface beside it. Only the connected part
       // nearest the section's centre is the arm.
       if (is_arm) {
-        const auto comps = components(q, 6);
-        int best = -1;
-        double nearest = 1e18;
-        for (int k = 0; k < int(comps.size()); ++k) {
-          if (comps[std::size_t(k)].members.size() < 20) continue;
-          const Vec2 lo = comps[std::size_t(k)].lo, hi = comps[std::size_t(k)].hi;
-          // Distance of the centre from the part's bounding box.
-          const double dist = std::hypot(std::max({lo.x(), -hi.x(), 0.0}), std::max({lo.y(), -hi.y(), 0.0}));
-          if (dist < nearest) nearest = dist, best = k;
-        }
-        if (best < 0) continue;
-        if (comps.size() > 1) q = rows_of(q, comps[std::size_t(best)].members);
+        q = nearest_part(q);
+        if (q.rows() == 0) continue;
       }
     }
     // Limbs: the section moves onto the scan's limb (its centre in the plane).
     Contour c = contour_of(q, S, part != 0);
     if (!c.ok || c.polar.holes > S / 2) continue;
-    if (part != 0) {
-      if (c.centre.norm() > 0.6 * sec.radii.mean()) continue;
-      sec.centre += c.centre.x() * pl.u + c.centre.y() * pl.v;
-    }
+    if (part != 0 && c.centre.norm() > 0.6 * sec.radii.mean()) continue;
     if (part != 0) fit.holes = c.polar.holes;
     fit.samples = S - fit.holes;
     // The target radii at the ring's own angles.
@@ -1768,6 +1784,10 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
     double dev = 0;
     for (int j = 0; j < S; ++j) dev = std::max(dev, std::abs(now[j] - target[j]) / std::max(now[j], 1.0));
     if (dev > (part == 0 ? 0.5 : 0.35)) continue;
+    // Only a slice that passed moves the section onto it: a refused one (an
+    // elbow's slab that holds the waist beside it) once pulled a synthetic
+    // man's elbows 35 mm towards his torso.
+    if (part != 0) sec.centre += c.centre.x() * pl.u + c.centre.y() * pl.v;
     sec.radii *= scale;  // the fit starts from the scaled section
     fit_section(sec, angles, target, fit);
     // A least-squares spline cuts the contour's peaks (the bust points, the

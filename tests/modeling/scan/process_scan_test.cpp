@@ -16,6 +16,7 @@
 #include "modeling/body/check_mesh.h"
 #include "modeling/core/errors.h"
 #include "modeling/io/read_scan.h"
+#include "modeling/scan/fit_body.h"
 #include "modeling/synth/population.h"
 #include "modeling/synth/simulate_scan.h"
 #include "modeling/synth/synthesize_body.h"
@@ -367,6 +368,22 @@ TEST(ProcessScan, makehuman_woman_bust_below_the_arms_and_natural_waist) {
   EXPECT_NEAR(r.measured.values["bust_girth"], t["bust_girth"].get<double>(), 15);
   EXPECT_NEAR(r.measured.values["bust_height"], t["bust_level"].get<double>(), 30);
   EXPECT_NEAR(r.measured.values["waist_girth"], t["waist_girth"].get<double>(), 20);
+}
+
+// The flexed biceps that synthesis builds the upper arm (0.9 of it, half-way
+// down) and the elbow (0.88 of that) from was the largest girth above the
+// elbow: the deltoid's, or the shoulder's, 40-70 mm over. Where an elbow's own
+// slice was then refused (the waist beside it), the elbow kept that: +57 mm on
+// a man of the yaw sweep.
+TEST(ProcessScan, biceps_prior_is_the_upper_arm_not_the_shoulder) {
+  for (Sex sex : {Sex::female, Sex::male}) {
+    const Case c = make_case(sex, 0);
+    const FrameResult f = normalize_frame(c.scan.points, {});
+    const OrientResult o = orient(filter_noise(f.points, {}).points, {});
+    const CloudMeasures cm = measure_cloud(o.points);
+    const double truth = c.truth.measured.values["upper_arm_girth"] / 0.9;
+    EXPECT_NEAR(cm.ansur.at("bicepscircumferenceflexed"), truth, 15) << to_string(sex);
+  }
 }
 
 // The hull of a contour whose sector radii carry the range noise is longer
