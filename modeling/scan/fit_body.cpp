@@ -1010,7 +1010,8 @@ void Detector::run() {
   {
     double thigh = 0, lower_thigh = 0, calf = 0, ankle_g = 0, knee_z = 0, ankle_z = 0;
     double thigh_max = 0, calf_max = 0, thigh_max_z = 0, calf_max_z = 0;
-    Vec2 ankle_c[2];
+    Vec2 ankle_c[2] = {Vec2::Zero(), Vec2::Zero()};
+    bool ankle_seen[2] = {false, false};
     bool knee_fb = false;
     // The narrowest level, refined: the knot of a V fitted to slices 2 mm
     // apart within `half` of the coarse minimum (and within [a, b]); the
@@ -1065,7 +1066,7 @@ void Detector::run() {
       auto [ag, az] = argmin_in(0.035 * H, 0.12 * H);
       if (std::isfinite(az)) az = refine_v(az, 24, 0.035 * H, 0.12 * H, side);
       ankle_g += ag, ankle_z += az;
-      leg_slice(az, side, &ankle_c[s]);
+      ankle_seen[s] = std::isfinite(az) && leg_slice(az, side, &ankle_c[s]).ok;
     }
     knee_z /= 2, ankle_z /= 2;
     if (!(ankle_g < 0.6 * thigh))
@@ -1086,6 +1087,13 @@ void Detector::run() {
     }
     V["lower_thigh_girth"] = lower_thigh / 2;
     A["lateralmalleolusheight"] = std::max(20.0, (ankle_z - 10) / 1.45);
+    // An ankle without a slice of its own (holes, or no narrowest level found)
+    // stands where the other one's mirror image does: its centre was once read
+    // uninitialised, which gave a few of populate's bodies a non-finite stance.
+    for (int s = 0; s < 2; ++s)
+      if (!ankle_seen[s] && ankle_seen[1 - s]) ankle_c[s] = Vec2(ankle_c[1 - s].x(), -ankle_c[1 - s].y());
+    if (!ankle_seen[0] && !ankle_seen[1])
+      throw InvalidInputError("no ankle found on either leg: not a whole standing person");
     out.stance_mm = std::abs(ankle_c[0].y() - ankle_c[1].y());
     out.ankle_height = ankle_z;
     // Feet: the points below the ankle, per side.
