@@ -1396,9 +1396,8 @@ void Detector::run() {
         const Plane pl = plane_with(top + t * a.d, a.d, Vec3::UnitX());
         // Only the arm: not the hip or the thigh beside the hand.
         Slab q = slab(C, pl, 2.0, std::min(0.045 * H, 1.5 * a.r));
-        // An arm hanging close: the slab also holds the torso beside it, whose
-        // girth once made a synthetic man's biceps (and synthesis's elbow from
-        // it) 60 mm too large. The connected part nearest the axis is the arm.
+        // An arm hanging close: the slab also holds the torso beside it. The
+        // connected part nearest the axis is the arm, as in the sections' fit.
         if (q.rows() >= 20) q = nearest_part(q);
         Contour c = contour_of(q, 48);
         if (!c.ok) continue;
@@ -1792,9 +1791,9 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
     double dev = 0;
     for (int j = 0; j < S; ++j) dev = std::max(dev, std::abs(now[j] - target[j]) / std::max(now[j], 1.0));
     if (dev > (part == 0 ? 0.5 : 0.35)) continue;
-    // Only a slice that passed moves the section onto it: a refused one (an
-    // elbow's slab that holds the waist beside it) once pulled a synthetic
-    // man's elbows 35 mm towards his torso.
+    // Only a slice that passed moves the section onto it (a refused one, an
+    // elbow's slab that holds the waist beside it, says nothing of where the
+    // limb is).
     if (part != 0) sec.centre += c.centre.x() * pl.u + c.centre.y() * pl.v;
     sec.radii *= scale;  // the fit starts from the scaled section
     fit_section(sec, angles, target, fit);
