@@ -1033,12 +1033,6 @@ void Detector::run() {
         if (c.ok) zz.push_back(z), gg.push_back(c.girth());
       }
       if (zz.size() < 20) throw InvalidInputError("a leg is missing or broken: not a whole standing person");
-      auto max_in = [&](double a, double b) {
-        double m = 0;
-        for (std::size_t i = 0; i < zz.size(); ++i)
-          if (zz[i] >= a && zz[i] <= b) m = std::max(m, gg[i]);
-        return m;
-      };
       auto argmin_in = [&](double a, double b) {
         double m = 1e18, at = kNaN;
         for (std::size_t i = 0; i < zz.size(); ++i)
@@ -1051,7 +1045,7 @@ void Detector::run() {
           if (zz[i] >= a && zz[i] <= b && gg[i] > m) m = gg[i], at = zz[i];
         return std::pair{m, at};
       };
-      thigh += max_in(zc - 0.06 * H, zc - 0.025 * H);
+      thigh += argmax_in(zc - 0.06 * H, zc - 0.025 * H).first;
       {
         const auto [tm, tz] = argmax_in(zc - 0.06 * H, zc - 0.01 * H);
         const auto [cm, cz] = argmax_in(0.15 * H, 0.32 * H);
@@ -1062,7 +1056,7 @@ void Detector::run() {
       if (!std::isfinite(kz) || kz <= 0.241 * H || kz >= 0.329 * H) kz = 0.28 * H, knee_fb = true;
       else kz = refine_v(kz, 32, 0.24 * H, 0.33 * H, side);
       knee_z += kz;
-      calf += max_in(0.15 * H, std::min(0.32 * H, kz));
+      calf += argmax_in(0.15 * H, std::min(0.32 * H, kz)).first;
       auto [ag, az] = argmin_in(0.035 * H, 0.12 * H);
       if (std::isfinite(az)) az = refine_v(az, 24, 0.035 * H, 0.12 * H, side);
       ankle_g += ag, ankle_z += az;

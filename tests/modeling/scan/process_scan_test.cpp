@@ -337,14 +337,25 @@ TEST(ProcessScan, body_cut_off_above_the_knees_is_refused) {
   }
 }
 
+// A MakeHuman scan of ../shared/data run through the pipeline, with its file's
+// truth_mm.
+struct MakeHumanScan {
+  ScanResult r;
+  nlohmann::json truth;
+};
+MakeHumanScan run_makehuman(const std::filesystem::path& data, const std::string& name) {
+  const auto base = data / "makehuman" / name;
+  MakeHumanScan m{process_scan(read_scan(base.string() + ".scan.ply").points, {}, name), {}};
+  nlohmann::json j;
+  std::ifstream(base.string() + ".json") >> j;
+  m.truth = j["truth_mm"];
+  return m;
+}
+
 TEST(ProcessScan, makehuman_scans_from_another_scanner) {
   SARTOR_REQUIRE_SHARED_DATA(data);
   for (const char* name : {"mh_dev01_male", "mh_dev03_male"}) {
-    const auto base = data / "makehuman" / name;
-    const ScanResult r = process_scan(read_scan(base.string() + ".scan.ply").points, {}, name);
-    nlohmann::json j;
-    std::ifstream(base.string() + ".json") >> j;
-    const auto& t = j["truth_mm"];
+    const auto [r, t] = run_makehuman(data, name);
     EXPECT_NEAR(r.measured.values["stature"], t["stature"].get<double>(), 5) << name;
     EXPECT_NEAR(r.measured.values["crotch_height"], t["crotch_height"].get<double>(), 10) << name;
     EXPECT_NEAR(r.measured.values["thigh_girth"], t["thigh_girth"].get<double>(), 15) << name;
@@ -360,11 +371,7 @@ TEST(ProcessScan, makehuman_scans_from_another_scanner) {
 // navel's girth.
 TEST(ProcessScan, makehuman_woman_bust_below_the_arms_and_natural_waist) {
   SARTOR_REQUIRE_SHARED_DATA(data);
-  const auto base = data / "makehuman" / "mh_dev00_female";
-  const ScanResult r = process_scan(read_scan(base.string() + ".scan.ply").points, {}, "mh_dev00_female");
-  nlohmann::json j;
-  std::ifstream(base.string() + ".json") >> j;
-  const auto& t = j["truth_mm"];
+  auto [r, t] = run_makehuman(data, "mh_dev00_female");
   EXPECT_NEAR(r.measured.values["bust_girth"], t["bust_girth"].get<double>(), 15);
   EXPECT_NEAR(r.measured.values["bust_height"], t["bust_level"].get<double>(), 30);
   EXPECT_NEAR(r.measured.values["waist_girth"], t["waist_girth"].get<double>(), 20);
@@ -416,11 +423,7 @@ TEST(ProcessScan, round_girths_do_not_grow_with_range_noise) {
 // (over the sparse points of the vault): the waist's range ends under the lower.
 TEST(ProcessScan, makehuman_extremal_girths_and_armpits) {
   SARTOR_REQUIRE_SHARED_DATA(data);
-  const auto base = data / "makehuman" / "mh_dev02_female";
-  const ScanResult r = process_scan(read_scan(base.string() + ".scan.ply").points, {}, "mh_dev02_female");
-  nlohmann::json j;
-  std::ifstream(base.string() + ".json") >> j;
-  const auto& t = j["truth_mm"];
+  auto [r, t] = run_makehuman(data, "mh_dev02_female");
   double lower_armpit = 1e9;
   for (const LandmarkReport& l : r.report.landmarks)
     if (l.name == "armpit_left" || l.name == "armpit_right") lower_armpit = std::min(lower_armpit, l.value_mm);
