@@ -7,6 +7,7 @@
 #   --time        seconds per target (default 30, or SARTOR_FUZZ_SECONDS)
 #   --build-dir   clang build folder (default build-fuzz)
 #   --no-build    run the targets already built there
+#   (the targets run one per core at a time, SARTOR_JOBS to change it)
 #   (SARTOR_FUZZ_WITH_TESTS=ON also configures the test suites in that folder,
 #   to build them with clang's ASan + UBSan too)
 #   TARGET        fuzz_ply fuzz_obj fuzz_stl fuzz_xyz fuzz_csv fuzz_drc fuzz_glb
@@ -72,27 +73,40 @@ fi
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:allocator_may_return_null=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 mkdir -p "$build_dir/findings"
-failed=()
-for t in "${targets[@]}"; do
-  seeds="tests/fuzz/corpus/${t#fuzz_}"
-  work="$build_dir/corpus/$t"
+# One target per core at a time (SARTOR_JOBS to change it); each prints its
+# summary when it ends, and its exit status is kept in findings/<target>.status.
+jobs_max="${SARTOR_JOBS:-$(nproc)}"
+run_target() {
+  local t="$1"
+  local seeds="tests/fuzz/corpus/${t#fuzz_}"
+  local work="$build_dir/corpus/$t"
+  local log="$build_dir/findings/$t.log"
   mkdir -p "$work"
-  log="$build_dir/findings/$t.log"
-  echo "fuzz.sh: $t for ${seconds}s (seeds $seeds)"
   # -timeout: one input taking 10 s is a hang; -rss_limit_mb: 2 GB is a blow-up.
   if "$build_dir/tests/fuzz/$t" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
       -max_len=65536 -print_final_stats=1 -artifact_prefix="$build_dir/findings/$t-" \
       "$work" "$seeds" >"$log" 2>&1; then
-    grep -E '^stat::number_of_executed_units|^stat::peak_rss_mb' "$log" | tr '\n' ' ' | sed 's/^/  /'
-    echo
+    echo "fuzz.sh: $t ran ${seconds}s: $(grep -E '^stat::number_of_executed_units|^stat::peak_rss_mb' "$log" | tr '\n' ' ')"
+    echo 0 >"$build_dir/findings/$t.status"
   else
-    echo "fuzz.sh: $t FAILED; the log is $log, the input in $build_dir/findings/" >&2
-    grep -E 'ERROR|runtime error|finding|SUMMARY|Test unit written' "$log" | head -8 >&2 || true
-    failed+=("$t")
+    { echo "fuzz.sh: $t FAILED; the log is $log, the input in $build_dir/findings/"
+      grep -E 'ERROR|runtime error|finding|SUMMARY|Test unit written' "$log" | head -8 || true; } >&2
+    echo 1 >"$build_dir/findings/$t.status"
   fi
+}
+for t in "${targets[@]}"; do
+  rm -f "$build_dir/findings/$t.status"
+  while [[ $(jobs -rp | wc -l) -ge $jobs_max ]]; do wait -n || true; done
+  echo "fuzz.sh: $t for ${seconds}s (seeds tests/fuzz/corpus/${t#fuzz_})"
+  run_target "$t" &
+done
+wait
+failed=()
+for t in "${targets[@]}"; do
+  [[ "$(cat "$build_dir/findings/$t.status" 2>/dev/null)" == 0 ]] || failed+=("$t")
 done
 if [[ ${#failed[@]} -gt 0 ]]; then
   echo "fuzz.sh: ${#failed[@]} of ${#targets[@]} targets failed: ${failed[*]}" >&2
   exit 1
 fi
-echo "fuzz.sh: ${#targets[@]} targets ran ${seconds}s each without a finding"
+echo "fuzz.sh: ${#targets[@]} targets ran ${seconds}s each (${jobs_max} at a time) without a finding"

@@ -4,9 +4,9 @@
 #   normal  the Release build in ./build, every test (ctest)
 #   asan    the AddressSanitizer + UBSan build in ./build-asan, every test but
 #           those labelled "slow" (crash_test, big_scan_test: tests that take
-#           too long under the sanitizers) and the two synthesis-accuracy tests
-#           (SARTOR_ASAN_EXCLUDE, a ctest -E regex); any sanitizer report
-#           fails the test it happens in
+#           too long under the sanitizers) and eight that repeat their suite's
+#           code on more inputs (SARTOR_ASAN_EXCLUDE, a ctest -E regex; see
+#           below); any sanitizer report fails the test it happens in
 #   fuzz    scripts/fuzz.sh: every libFuzzer target for 30 s (SARTOR_FUZZ_SECONDS)
 #
 # Usage: bash scripts/test.sh [--stages LIST] [setup.sh options] [-- extra ctest arguments]
@@ -73,11 +73,21 @@ for s in "${stage_list[@]}"; do
     asan)
       dir="${build_dir:-build-asan}"
       bash scripts/setup.sh --tests --sanitize --build-dir "$dir" "${setup_args[@]}"
-      # The two synthesis-accuracy tests (100 ANSUR subjects each, 50 s in the
-      # normal stage) only repeat, ten times slower, code every other suite runs.
-      asan_exclude="${SARTOR_ASAN_EXCLUDE:-SynthesizeBody\.hits_ansur_targets}"
+      # Left out here, run in the normal stage: tests that only repeat, twenty
+      # times slower, code the lighter tests of their suite run under the
+      # sanitizers too (together 45% of this stage's time before):
+      #   the two synthesis-accuracy tests (100 ANSUR subjects each);
+      #   MakeGarment's retry-order, rebuild, clearance and hardest-bodice tests
+      #   (the same make_garment as its other 19 tests, on more bodies);
+      #   the report drawn in chromium (the report itself is built by the other
+      #   Report tests; the browser is not sanitized);
+      #   the immutable database (the same commands as the mode-0444 one: only
+      #   the kernel's reason for refusing a write differs).
+      # The 50-body mesh and measure shards check every third body here.
+      asan_exclude="${SARTOR_ASAN_EXCLUDE:-SynthesizeBody\.hits_ansur_targets|MakeGarment\.(retries_built_ahead|a_piece_left_over_a_limit|cloth_stays_outside_the_body|the_benchmarks_hardest_bodices)|Report\.chromium_draws|DbBadInput\.an_immutable_database}"
       # halt_on_error: a UBSan report ends the test as a failure instead of a
       # line in its log. Leak checking stays on.
+      SARTOR_TEST_BODY_STRIDE="${SARTOR_TEST_BODY_STRIDE:-3}" \
       ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_string_checks=1}" \
       UBSAN_OPTIONS="${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}" \
         ctest --test-dir "$dir" --output-on-failure -j"$(nproc)" -LE slow -E "$asan_exclude" \

@@ -54,9 +54,9 @@ void check_shard(int shard, int shards) {
 constexpr int kMaxIntersectingPerShard = 0;
 void check_shard_self_intersections(int shard, int shards) {
   const auto& cases = test::fifty_body_cases();
-  const auto [first, last] = test::shard_range(shard, shards);
+  const std::vector<int> checked = test::shard_indices(shard, shards);
   std::vector<std::string> intersecting;
-  for (int i = first; i < last; ++i) {
+  for (const int i : checked) {
     const auto& c = cases[i];
     const FeatureModel model = test::synthesize_case(c).model;
     const TriMesh mesh = build_mesh(model);
@@ -75,7 +75,7 @@ void check_shard_self_intersections(int shard, int shards) {
   }
   for (const auto& s : intersecting) std::cout << "[ self-intersections ] " << s << "\n";
   EXPECT_LE(int(intersecting.size()), kMaxIntersectingPerShard)
-      << intersecting.size() << " of " << (last - first)
+      << intersecting.size() << " of " << checked.size()
       << " bodies in this shard intersect themselves (listed above)";
 }
 

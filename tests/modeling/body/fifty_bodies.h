@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <string>
 #include <utility>
 #include <vector>
@@ -52,18 +53,34 @@ inline std::pair<int, int> shard_range(int shard, int shards) {
   return {kBodyCount * shard / shards, kBodyCount * (shard + 1) / shards};
 }
 
+/// Every how many bodies of a shard are checked: 1, or SARTOR_TEST_BODY_STRIDE
+/// when set (scripts/test.sh sets 3 for the sanitizer stage, where a body costs
+/// twenty times as much and the 50 only repeat the same code paths).
+inline int body_stride() {
+  const char* s = std::getenv("SARTOR_TEST_BODY_STRIDE");
+  const int stride = s ? std::atoi(s) : 1;
+  return stride >= 1 ? stride : 1;
+}
+
+/// The indices of shard `shard` of `shards` that are checked (see body_stride).
+inline std::vector<int> shard_indices(int shard, int shards) {
+  const auto [first, last] = shard_range(shard, shards);
+  std::vector<int> out;
+  for (int i = first; i < last; i += body_stride()) out.push_back(i);
+  return out;
+}
+
 inline modeling::SynthesisResult synthesize_case(const BodyCase& c) {
   return modeling::synthesize_body(c.person, {.arm_abduction_deg = c.arm_abduction_deg});
 }
 
-/// Synthesises each body of shard `shard` of `shards` and calls fn(result)
+/// Synthesises each checked body of shard `shard` of `shards` and calls fn(result)
 /// under a SCOPED_TRACE of its label. Stops at the first fatal failure, as an
 /// ASSERT in a loop written out in the test would.
 template <typename Fn>
 void for_each_shard_body(int shard, int shards, Fn&& fn) {
   const auto& cases = fifty_body_cases();
-  const auto [first, last] = shard_range(shard, shards);
-  for (int i = first; i < last; ++i) {
+  for (const int i : shard_indices(shard, shards)) {
     const auto& c = cases[i];
     SCOPED_TRACE(c.label);
     fn(synthesize_case(c));
