@@ -875,7 +875,17 @@ void Detector::run() {
   // torso before the gap between them closes: the slice's breadth then jumps
   // by the arms' width, which no chest does in a few millimetres. The search
   // ends at the first such jump.
+  //
+  // On a heavy man the girth can rise all the way down that range: his chest
+  // just under the armpits is hidden by the arms pressed against it (on one
+  // synthetic man the slice 15 mm under them reads 1043 mm where the truth's
+  // bust is 1245), and his belly at the range's foot is as large as the chest.
+  // A largest girth in the range's lowest sixth is that rise, not a bust: the
+  // bust then takes the §8 default, 3.35% of stature under the armpits (the mean
+  // of 100 synthetic bodies of both sexes, sd 1.5%; the nipples of ANSUR II's
+  // men lie 2.3% under the armpits, its women's 4.4%).
   double z_bust = kNaN;
+  bool bust_fb = false;
   {
     double best = -1, prev_z = kNaN, prev_breadth = kNaN;
     for (const auto& l : torso) {
@@ -884,6 +894,7 @@ void Detector::run() {
       prev_z = l.z, prev_breadth = l.breadth;
       if (l.girth > best) best = l.girth, z_bust = l.z;
     }
+    if (!(z_bust >= z_ax - 0.10 * H)) z_bust = z_ax - 0.0335 * H, bust_fb = true;
     const Level l = level_at(z_bust);
     V["bust_height"] = z_bust;
     V["bust_girth"] = l.girth;
@@ -903,7 +914,9 @@ void Detector::run() {
     // Sex from the bust's prominence over the underbust (synthesis shapes breasts).
     const Level u = level_at(z_bust - 0.04 * H);
     out.female = l.girth - u.girth > 0.06 * l.girth;
-    landmark("bust", z_bust, false, "§6: largest torso girth below the armpits");
+    landmark("bust", z_bust, bust_fb,
+             bust_fb ? "§8 default: 3.35% of stature under the armpits (the girth rises to the range's foot)"
+                     : "§6: largest torso girth below the armpits");
   }
   // Hip: the greatest posterior protrusion of the buttocks above the crotch.
   double z_hip = kNaN;

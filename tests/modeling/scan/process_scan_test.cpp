@@ -276,6 +276,35 @@ TEST(ProcessScan, robustness_sweeps_far_ends) {
   }
 }
 
+// On men whose waist is as large as their chest the torso's girth can rise all
+// the way down the bust's search range (the chest under the armpits hidden by
+// the arms, the belly at the range's foot as large): the largest girth there is
+// no bust. Two of the bench's 100 bodies read their bust 160 and 193 mm low from
+// it, the first man here 138 mm; the bust now takes its §8 default when the
+// largest girth lies in the range's lowest sixth.
+TEST(ProcessScan, heavy_mens_bust_is_not_the_belly) {
+  auto men = sample_people(builtin_population(), Sex::male, 200, 32);
+  auto belly = [](const Person& p) { return p.values.at("waistcircumference") / p.values.at("chestcircumference"); };
+  std::sort(men.begin(), men.end(), [&](const Person& a, const Person& b) { return belly(a) > belly(b); });
+  std::uint64_t seed = 60;
+  int fell_back = 0;
+  for (int k = 0; k < 3; ++k) {
+    const std::string name = fmt::format("man of BMI {:.1f}, waist/chest {:.2f}", bmi(men[std::size_t(k)]), belly(men[std::size_t(k)]));
+    SCOPED_TRACE(name);
+    const SynthesisResult truth = synthesize_body(men[std::size_t(k)], {.arm_abduction_deg = 20});
+    const ScanSimResult scan = simulate_scan(build_mesh(truth.model), {}, ++seed);
+    ScanResult r;
+    ASSERT_NO_THROW(r = process_scan(scan.points, {}, name));
+    const double err = r.measured.values["bust_height"] - truth.measured.values["bust_height"];
+    bool fb = false;
+    for (const auto& l : r.report.landmarks) fb = fb || (l.name == "bust" && l.fell_back);
+    fell_back += fb;
+    std::printf("%s: bust height %+7.1f mm%s\n", name.c_str(), err, fb ? " (default)" : "");
+    EXPECT_NEAR(err, 0, 40);
+  }
+  std::printf("%d of 3 took the default\n", fell_back);
+}
+
 // Removes the points within 80 mm of random body vertices until `fraction` of the
 // points are gone (the scan unposed: random_pose off, yaw 0).
 Points cut_holes(const Points& pts, const TriMesh& mesh, double fraction, std::uint64_t seed) {
