@@ -933,11 +933,18 @@ void Detector::run() {
     for (const auto& l : torso)
       if (l.z <= std::min(hollow_z, zc + 0.16 * H) && l.back < back) back = l.back, z_hip = l.z;
     // A flat seat protrudes about as far over a long stretch, where the scan's
-    // noise picks the level: of the levels within 3 mm of the greatest
-    // protrusion, the fullest (largest girth), as a tape is placed there.
+    // noise picks the level: of the levels within 1 mm of the greatest
+    // protrusion and 2% of stature of its level, the fullest (largest girth), as
+    // a tape is placed there. Both bounds matter on an apple-shaped man, whose
+    // back is within 3 mm of its greatest protrusion for 90 mm above it while
+    // his belly grows: with 3 mm and no bound on the level the fullest was 80-90
+    // mm above the truth's hip on three of 100 bench bodies (hip height +2.7 mm
+    // on average, out of its allowance; +1.9 now).
     double fullest = -1;
+    const double z_strict = z_hip;
     for (const auto& l : torso)
-      if (l.z <= std::min(hollow_z, zc + 0.16 * H) && l.back < back + 3 && l.girth > fullest)
+      if (l.z <= std::min(hollow_z, zc + 0.16 * H) && std::abs(l.z - z_strict) <= 0.02 * H && l.back < back + 1 &&
+          l.girth > fullest)
         fullest = l.girth, z_hip = l.z;
     const Level l = level_at(z_hip);
     V["hip_height"] = z_hip;

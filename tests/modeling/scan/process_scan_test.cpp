@@ -276,33 +276,41 @@ TEST(ProcessScan, robustness_sweeps_far_ends) {
   }
 }
 
-// On men whose waist is as large as their chest the torso's girth can rise all
-// the way down the bust's search range (the chest under the armpits hidden by
-// the arms, the belly at the range's foot as large): the largest girth there is
-// no bust. Two of the bench's 100 bodies read their bust 160 and 193 mm low from
-// it, the first man here 138 mm; the bust now takes its §8 default when the
-// largest girth lies in the range's lowest sixth.
-TEST(ProcessScan, heavy_mens_bust_is_not_the_belly) {
+// Men whose waist is as large as their chest (the eight of 200 with the
+// largest ratio). The torso's girth can rise all the way down the bust's search
+// range (the chest under the armpits hidden by the arms, the belly at the
+// range's foot as large): the largest girth there is no bust. Two of the
+// bench's 100 bodies read their bust 160 and 193 mm low from it, the first man
+// here 138 mm; the bust now takes its §8 default when the largest girth lies in
+// the range's lowest sixth. Their backs are flat above the buttocks while the
+// belly grows: the fullest level within 3 mm of the greatest protrusion put the
+// hip 9-38 mm high on six of them (the middle two 16 and 17 mm); within 1 mm
+// and 2% of stature of its level, the middle two are 3 mm.
+TEST(ProcessScan, apple_shaped_mens_bust_and_hip_are_not_the_belly) {
   auto men = sample_people(builtin_population(), Sex::male, 200, 32);
   auto belly = [](const Person& p) { return p.values.at("waistcircumference") / p.values.at("chestcircumference"); };
   std::sort(men.begin(), men.end(), [&](const Person& a, const Person& b) { return belly(a) > belly(b); });
   std::uint64_t seed = 60;
-  int fell_back = 0;
-  for (int k = 0; k < 3; ++k) {
-    const std::string name = fmt::format("man of BMI {:.1f}, waist/chest {:.2f}", bmi(men[std::size_t(k)]), belly(men[std::size_t(k)]));
+  std::vector<double> hip_errors;
+  for (int k = 0; k < 8; ++k) {
+    const Person& man = men[std::size_t(k)];
+    const std::string name = fmt::format("man of BMI {:.1f}, waist/chest {:.2f}", bmi(man), belly(man));
     SCOPED_TRACE(name);
-    const SynthesisResult truth = synthesize_body(men[std::size_t(k)], {.arm_abduction_deg = 20});
+    const SynthesisResult truth = synthesize_body(man, {.arm_abduction_deg = 20});
     const ScanSimResult scan = simulate_scan(build_mesh(truth.model), {}, ++seed);
     ScanResult r;
     ASSERT_NO_THROW(r = process_scan(scan.points, {}, name));
-    const double err = r.measured.values["bust_height"] - truth.measured.values["bust_height"];
+    const auto& t = truth.measured.values;
+    const auto& m = r.measured.values;
     bool fb = false;
     for (const auto& l : r.report.landmarks) fb = fb || (l.name == "bust" && l.fell_back);
-    fell_back += fb;
-    std::printf("%s: bust height %+7.1f mm%s\n", name.c_str(), err, fb ? " (default)" : "");
-    EXPECT_NEAR(err, 0, 40);
+    std::printf("%s: bust height %+7.1f mm%s, hip height %+7.1f mm\n", name.c_str(),
+                m["bust_height"] - t["bust_height"], fb ? " (default)" : "", m["hip_height"] - t["hip_height"]);
+    EXPECT_NEAR(m["bust_height"], t["bust_height"], 40);
+    hip_errors.push_back(std::abs(m["hip_height"] - t["hip_height"]));
   }
-  std::printf("%d of 3 took the default\n", fell_back);
+  std::nth_element(hip_errors.begin(), hip_errors.begin() + 4, hip_errors.end());
+  EXPECT_LE(hip_errors[4], 8.0) << "median |hip height error| (the upper of the middle two)";
 }
 
 // Removes the points within 80 mm of random body vertices until `fraction` of the
