@@ -789,6 +789,7 @@ void Detector::run() {
   // vault's sparse points (60 mm on one MakeHuman woman's left side, 48 mm on a
   // synthetic man's), and ends short of it by much less.
   double z_ax_low = kNaN;
+  double crease_y[2] = {kNaN, kNaN};  // |y| of each armpit's crease, where its gap closed
   {
     double zs[2];
     for (int s = 0; s < 2; ++s) {
@@ -809,6 +810,7 @@ void Detector::run() {
       // it closes.
       double apex = z0;
       std::vector<Vec2> narrowing;  // (height, gap width) of each step the gap followed
+      double g0_apex = kNaN, g1_apex = kNaN;
       if (arm_side < 1e17 && arm_side > torso_side) {
         double g0 = torso_side, g1 = arm_side, width = arm_side - torso_side;
         int wider = 0;
@@ -839,10 +841,12 @@ void Detector::run() {
           wider = 0;
           apex = z;
           g0 = b0, g1 = b1, width = best;
+          g0_apex = g0, g1_apex = g1;
           narrowing.emplace_back(z, best);
         }
       }
       zs[s] = apex + wedge_rest(narrowing, apex);
+      if (!narrowing.empty()) crease_y[s] = 0.5 * (g0_apex + g1_apex);
     }
     z_ax = 0.5 * (zs[0] + zs[1]);
     z_ax_low = std::min(zs[0], zs[1]);
@@ -1345,6 +1349,32 @@ void Detector::run() {
         if (peak && bend[i] >= 0.25 && sr[i] >= 0.55 && sl[i] < 0.65) {
           k = int(i);
           break;
+        }
+      }
+      // How far out an acromion can be (100 bench bodies): up to 4.3% of
+      // stature outside the armpit's crease, 4.1% outside the chest's half
+      // breadth under the armpits, 4.8% outside the arm's axis at its height.
+      // An abducted arm on a heavy man's round shoulder continues the shoulder
+      // line's slope: the first sharp break is then where the coronal band
+      // leaves the arm's top, 7.2-7.4% outside the first two on one bench man
+      // (shoulder breadth +169 mm), 6-7% outside the axis on the heaviest man
+      // of 200 (+180 and +141 mm). Beyond 5% of the first two, or 5.5% of the
+      // axis, the break is that; the acromion is then the profile's sharpest
+      // bend inside those bounds, however mild.
+      if (k >= 0) {
+        const ArmAxis& a = arm[s];
+        double limit = 0.5 * A["chestbreadth"] + 0.05 * H;
+        if (std::isfinite(crease_y[s])) limit = std::min(limit, crease_y[s] + 0.05 * H);
+        if (a.ok && std::abs(a.d.z()) > 1e-6)
+          limit = std::min(limit, sy * (a.p.y() + (tz[k] - a.p.z()) / a.d.z() * a.d.y()) + 0.055 * H);
+        if (yy[k] > limit) {
+          int m = -1;
+          for (std::size_t i = 1; i + 1 < yy.size() && yy[i] <= limit; ++i) {
+            if (!std::isfinite(bend[i]) || yy[i] - yy.front() < 0.35 * (yy.back() - yy.front())) continue;
+            const bool peak = !(bend[i - 1] > bend[i]) && !(bend[i + 1] > bend[i]);
+            if (peak && bend[i] > 0 && (m < 0 || bend[i] > bend[std::size_t(m)])) m = int(i);
+          }
+          k = m;
         }
       }
       const bool fb = k < 0;

@@ -313,6 +313,31 @@ TEST(ProcessScan, apple_shaped_mens_bust_and_hip_are_not_the_belly) {
   EXPECT_LE(hip_errors[4], 8.0) << "median |hip height error| (the upper of the middle two)";
 }
 
+// The heaviest man of 200 with his arms out: his round shoulder runs on into
+// the arm's top at the shoulder line's slope, and the first sharp break of the
+// top profile is where the coronal band leaves the arm, 6-7% of stature outside
+// the arm's axis (shoulder breadth +180 mm at 35 degrees, +141 at 45). The
+// acromion's search now ends 5.5% of stature outside the axis (and 5% outside
+// the armpit's crease and the chest's half breadth). His acromion is on no
+// visible feature there, so the bound is a gross error's, not the allowance.
+TEST(ProcessScan, heavy_man_with_arms_out_keeps_the_acromion_on_the_shoulder) {
+  auto men = sample_people(builtin_population(), Sex::male, 200, 32);
+  const Person man = *std::max_element(men.begin(), men.end(),
+                                       [](const Person& a, const Person& b) { return bmi(a) < bmi(b); });
+  std::uint64_t seed = 80;
+  for (double abduction : {35.0, 45.0}) {
+    const std::string name = fmt::format("man of BMI {:.1f}, arms at {:.0f} deg", bmi(man), abduction);
+    SCOPED_TRACE(name);
+    const SynthesisResult truth = synthesize_body(man, {.arm_abduction_deg = abduction});
+    const ScanSimResult scan = simulate_scan(build_mesh(truth.model), {}, ++seed);
+    ScanResult r;
+    ASSERT_NO_THROW(r = process_scan(scan.points, {}, name));
+    const double err = r.measured.values["shoulder_breadth"] - truth.measured.values["shoulder_breadth"];
+    std::printf("%s: shoulder breadth %+7.1f mm\n", name.c_str(), err);
+    EXPECT_NEAR(err, 0, 50);
+  }
+}
+
 // Removes the points within 80 mm of random body vertices until `fraction` of the
 // points are gone (the scan unposed: random_pose off, yaw 0).
 Points cut_holes(const Points& pts, const TriMesh& mesh, double fraction, std::uint64_t seed) {
