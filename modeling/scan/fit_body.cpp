@@ -890,6 +890,7 @@ void Detector::run() {
   // men lie 2.3% under the armpits, its women's 4.4%).
   double z_bust = kNaN;
   bool bust_fb = false;
+  double bust_max = kNaN, z_bust_max = kNaN;  // the range's largest girth, whatever the bust
   {
     double best = -1, prev_z = kNaN, prev_breadth = kNaN;
     for (const auto& l : torso) {
@@ -897,6 +898,24 @@ void Detector::run() {
       if (std::isfinite(prev_breadth) && l.breadth > prev_breadth + 10 + (l.z - prev_z)) break;
       prev_z = l.z, prev_breadth = l.breadth;
       if (l.girth > best) best = l.girth, z_bust = l.z;
+    }
+    if (best > 0) bust_max = best, z_bust_max = z_bust;
+    // A largest girth in the range's lowest quarter on a plateau down to the
+    // belly: the chest, hidden at the sides, may still show in front, as the
+    // front profile's protrusion over the hollow below it (a man of the bench's
+    // second hundred: largest girth 1216 mm, 170 mm under the armpits, where
+    // the front is at 142 mm; the front's peak 174 mm at 1 mm from the truth's
+    // bust, whose slice reads 1099 mm). A peak within 8% of stature under the
+    // armpits standing 10 mm out over the front below it is the bust.
+    bool bust_front = false;
+    if (z_bust < z_ax - 0.09 * H) {
+      double peak = -1e18, z_peak = kNaN;
+      for (const auto& l : torso)
+        if (l.z >= z_ax - 0.08 * H && l.z < z_ax - 4 && l.front > peak) peak = l.front, z_peak = l.z;
+      double hollow = peak;
+      for (const auto& l : torso)
+        if (l.z >= z_bust && l.z <= z_peak) hollow = std::min(hollow, l.front);
+      if (std::isfinite(z_peak) && peak - hollow >= 10) z_bust = z_peak, bust_front = true;
     }
     if (!(z_bust >= z_ax - 0.10 * H)) z_bust = z_ax - 0.0335 * H, bust_fb = true;
     const Level l = level_at(z_bust);
@@ -919,8 +938,9 @@ void Detector::run() {
     const Level u = level_at(z_bust - 0.04 * H);
     out.female = l.girth - u.girth > 0.06 * l.girth;
     landmark("bust", z_bust, bust_fb,
-             bust_fb ? "§8 default: 3.35% of stature under the armpits (the girth rises to the range's foot)"
-                     : "§6: largest torso girth below the armpits");
+             bust_fb      ? "§8 default: 3.35% of stature under the armpits (the girth rises to the range's foot)"
+             : bust_front ? "§6: the chest's forward protrusion below the armpits (the largest girth is the belly's)"
+                          : "§6: largest torso girth below the armpits");
   }
   // Hip: the greatest posterior protrusion of the buttocks above the crotch.
   double z_hip = kNaN;
@@ -1025,7 +1045,7 @@ void Detector::run() {
     double waist = 1e18, z_w = kNaN;
     for (const auto& l : torso)
       if (l.z > z_h && l.z <= z_ax_low - 0.12 * H && l.girth < waist) waist = l.girth, z_w = l.z;
-    out.extremal.push_back({"bust_girth_max", V["bust_girth"], z_bust, "torso, the 12% of stature below the armpits"});
+    out.extremal.push_back({"bust_girth_max", bust_max, z_bust_max, "torso, the 12% of stature below the armpits"});
     if (std::isfinite(z_w)) out.extremal.push_back({"waist_girth_min", waist, z_w, "torso, from the largest hip to the bust's range (12% of stature below the lower armpit)"});
     if (std::isfinite(z_h)) out.extremal.push_back({"hip_girth_max", hip, z_h, "torso, from 1% of stature above the crotch to the natural waist"});
   }

@@ -75,6 +75,7 @@
 #include "modeling/synth/population.h"
 #include "modeling/synth/simulate_scan.h"
 #include "modeling/synth/synthesize_body.h"
+#include "tests/bench/bench_people.h"
 
 namespace {
 
@@ -226,14 +227,9 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 // ---- bodies, scans and runs ----------------------------------------------------------
 
-std::uint64_t mix(std::uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
-std::uint64_t derive(std::uint64_t seed, std::uint64_t a, std::uint64_t b = 0) { return mix(mix(mix(seed) ^ a) ^ b); }
-double uniform01(std::uint64_t bits) { return double(bits >> 11) * 0x1.0p-53; }
+using sartor::bench::derive;
+using sartor::bench::draw_people;
+using sartor::bench::uniform01;
 
 // A synthesised person and the truth to judge a scan of it by.
 struct Body {
@@ -400,19 +396,6 @@ void print_failures(const std::vector<Outcome>& outs, std::size_t max_lines = 5)
   }
 }
 
-// Draws `count` people of alternating sex (women first) from the summary.
-std::vector<Person> draw_people(int count, std::uint64_t seed, const std::string& tag) {
-  const PopulationModel& pop = builtin_population();
-  const auto women = sample_people(pop, Sex::female, (count + 1) / 2, derive(seed, 1));
-  const auto men = sample_people(pop, Sex::male, count / 2, derive(seed, 2));
-  std::vector<Person> people;
-  for (int i = 0; i < count; ++i) {
-    Person p = i % 2 == 0 ? women[std::size_t(i / 2)] : men[std::size_t(i / 2)];
-    p.id = fmt::format("{}-{}-{:04d}", tag, to_string(p.sex), i);
-    people.push_back(std::move(p));
-  }
-  return people;
-}
 
 // ---- (a) accuracy on synthetic people -----------------------------------------------------
 
@@ -467,9 +450,9 @@ json accuracy(const Args& args) {
   std::vector<Outcome> outs(people.size());
   std::vector<Measurements> truths(people.size());
   parallel_for(people.size(), args.jobs, "accuracy", [&](std::size_t i) {
-    const Body body = make_body(people[i], 15 + 30 * uniform01(derive(args.seed, i, 3)));
+    const Body body = make_body(people[i], sartor::bench::accuracy_abduction(args.seed, int(i)));
     truths[i] = body.truth;
-    outs[i] = run_case({.condition = "default", .body = &body, .scan = {}, .scan_seed = derive(args.seed, i, 4)});
+    outs[i] = run_case({.condition = "default", .body = &body, .scan = {}, .scan_seed = sartor::bench::accuracy_scan_seed(args.seed, int(i))});
   });
   int ok = 0;
   for (const Outcome& o : outs) ok += o.ok;

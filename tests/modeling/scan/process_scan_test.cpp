@@ -20,6 +20,7 @@
 #include "modeling/synth/population.h"
 #include "modeling/synth/simulate_scan.h"
 #include "modeling/synth/synthesize_body.h"
+#include "tests/bench/bench_people.h"
 #include "tests/helpers.h"
 
 namespace sartor::modeling {
@@ -303,14 +304,41 @@ TEST(ProcessScan, apple_shaped_mens_bust_and_hip_are_not_the_belly) {
     const auto& t = truth.measured.values;
     const auto& m = r.measured.values;
     bool fb = false;
-    for (const auto& l : r.report.landmarks) fb = fb || (l.name == "bust" && l.fell_back);
-    std::printf("%s: bust height %+7.1f mm%s, hip height %+7.1f mm\n", name.c_str(),
-                m["bust_height"] - t["bust_height"], fb ? " (default)" : "", m["hip_height"] - t["hip_height"]);
+    std::string rule;
+    for (const auto& l : r.report.landmarks)
+      if (l.name == "bust") fb = l.fell_back, rule = l.rule;
+    std::printf("%s: bust height %+7.1f mm (%s), hip height %+7.1f mm\n", name.c_str(),
+                m["bust_height"] - t["bust_height"], rule.c_str(), m["hip_height"] - t["hip_height"]);
     EXPECT_NEAR(m["bust_height"], t["bust_height"], 40);
     hip_errors.push_back(std::abs(m["hip_height"] - t["hip_height"]));
   }
   std::nth_element(hip_errors.begin(), hip_errors.begin() + 4, hip_errors.end());
   EXPECT_LE(hip_errors[4], 8.0) << "median |hip height error| (the upper of the middle two)";
+}
+
+// Body 7 of bench_scan --seed 2: his chest under the armpits is hidden at the
+// sides (its slice reads 1099 mm), and his largest girth (1216 mm) is on the
+// plateau down to the belly, 10% of stature under the armpits: the bust was
+// found there, 128 mm low. His chest still shows in front, 32 mm out over the
+// front below it, 1 mm from the truth's bust. The scan report's largest girth
+// stays the range's largest.
+TEST(ProcessScan, a_chest_hidden_at_the_sides_is_found_in_front) {
+  const Person man = bench::draw_people(8, 2, "bench")[7];
+  const SynthesisResult truth = synthesize_body(man, {.arm_abduction_deg = bench::accuracy_abduction(2, 7)});
+  const ScanSimResult scan = simulate_scan(build_mesh(truth.model), {}, bench::accuracy_scan_seed(2, 7));
+  ScanResult r;
+  ASSERT_NO_THROW(r = process_scan(scan.points, {}, man.id));
+  const auto& t = truth.measured.values;
+  const auto& m = r.measured.values;
+  EXPECT_NEAR(m["bust_height"], t["bust_height"], 15);
+  bool found = false;
+  for (const auto& g : r.report.extremal_girths)
+    if (g.name == "bust_girth_max") {
+      found = true;
+      EXPECT_NEAR(g.value_mm, t["bust_girth"], 40);
+      EXPECT_LT(g.level_mm, m["bust_height"] - 50) << "the largest girth is the belly's, below the bust";
+    }
+  EXPECT_TRUE(found);
 }
 
 // The heaviest man of 200 with his arms out: his round shoulder runs on into
