@@ -28,7 +28,10 @@ constexpr double kMinCrotchShare = 0.38;
 // ---- the cloud, bucketed by height --------------------------------------------
 
 // Points bucketed by whole millimetres of height (a counting sort), so a slab
-// touches only the points of its height range.
+// touches only the points of its height range. A copy of the points in bucket
+// order makes that pass a sequential read (through the index into the
+// caller's matrix it was a random one: a fifth of process_scan's time went to
+// slab()).
 class Cloud {
  public:
   explicit Cloud(const Points& p) : P_(p) {
@@ -41,17 +44,23 @@ class Cloud {
     order_.resize(n);
     std::vector<int> fill(start_.begin(), start_.end() - 1);
     for (int i = 0; i < n; ++i) order_[fill[bucket(p(i, 2))]++] = i;
+    sorted_.resize(std::size_t(n));
+    for (int k = 0; k < n; ++k) sorted_[std::size_t(k)] = p.row(order_[std::size_t(k)]).transpose();
   }
   const Points& points() const { return P_; }
   double top() const { return top_; }
   /// Calls f(index) for every point with z in [z0, z1].
   template <class F>
   void for_z(double z0, double z1, F&& f) const {
+    for_z_points(z0, z1, [&](int i, const Vec3&) { f(i); });
+  }
+  /// Calls f(index, point) for every point with z in [z0, z1].
+  template <class F>
+  void for_z_points(double z0, double z1, F&& f) const {
     const int b0 = bucket(z0), b1 = bucket(z1);
     for (int k = start_[b0]; k < start_[b1 + 1]; ++k) {
-      const int i = order_[k];
-      const double z = P_(i, 2);
-      if (z >= z0 && z <= z1) f(i);
+      const Vec3& p = sorted_[std::size_t(k)];
+      if (p.z() >= z0 && p.z() <= z1) f(order_[std::size_t(k)], p);
     }
   }
   Vec3 at(int i) const { return P_.row(i).transpose(); }
@@ -63,6 +72,7 @@ class Cloud {
   const Points& P_;
   double top_ = 0;
   std::vector<int> start_, order_;
+  std::vector<Vec3> sorted_;  // the points in bucket order
 };
 
 // A plane with in-plane axes u (angle 0) and v (angle pi / 2).
@@ -95,13 +105,13 @@ Slab slab(const Cloud& cloud, const Plane& pl, double half, double rmax,
   const double nz = std::min(1.0, std::abs(pl.n.z()));
   const double zr = rmax * std::sqrt(std::max(0.0, 1 - nz * nz)) + half / std::max(nz, 0.05);
   std::vector<Vec3> out;
-  cloud.for_z(pl.c.z() - zr, pl.c.z() + zr, [&](int i) {
-    const Vec3 d = cloud.at(i) - pl.c;
+  cloud.for_z_points(pl.c.z() - zr, pl.c.z() + zr, [&](int, const Vec3& p) {
+    const Vec3 d = p - pl.c;
     const double off = d.dot(pl.n);
     if (std::abs(off) > half) return;
     const double a = d.dot(pl.u), b = d.dot(pl.v);
     if (a * a + b * b > rmax * rmax) return;
-    if (keep && !keep(cloud.at(i))) return;
+    if (keep && !keep(p)) return;
     out.emplace_back(a, b, off);
   });
   Slab q(int(out.size()), 3);
