@@ -478,6 +478,10 @@ struct ArmAxis {
   double r = 40;                              // its radius (upper arm)
   double z_sep = kNaN;                        // highest level the arm is apart from the torso
   bool ok = false;
+  /// The axis's y at height z (NaN when the arm was not found or is horizontal).
+  double y_at(double z) const {
+    return ok && std::abs(d.z()) > 1e-6 ? p.y() + (z - p.z()) / d.z() * d.y() : kNaN;
+  }
 };
 
 struct Detector {
@@ -510,10 +514,7 @@ struct Detector {
     // The torso may be several parts (the sides under the arms are often
     // unseen): every part but the arms' (parts about an arm's axis).
     double ya[2] = {kNaN, kNaN};
-    for (int s = 0; s < 2; ++s) {
-      const ArmAxis& a = arm[s];
-      if (a.ok && std::abs(a.d.z()) > 1e-6) ya[s] = a.p.y() + (z - a.p.z()) / a.d.z() * a.d.y();
-    }
+    for (int s = 0; s < 2; ++s) ya[s] = arm[s].y_at(z);
     std::vector<int> keep;
     for (const auto& t : comps) {
       if (t.members.size() < 6) continue;
@@ -820,7 +821,6 @@ void Detector::run() {
       // it closes.
       double apex = z0;
       std::vector<Vec2> narrowing;  // (height, gap width) of each step the gap followed
-      double g0_apex = kNaN, g1_apex = kNaN;
       if (arm_side < 1e17 && arm_side > torso_side) {
         double g0 = torso_side, g1 = arm_side, width = arm_side - torso_side;
         int wider = 0;
@@ -851,12 +851,11 @@ void Detector::run() {
           wider = 0;
           apex = z;
           g0 = b0, g1 = b1, width = best;
-          g0_apex = g0, g1_apex = g1;
           narrowing.emplace_back(z, best);
         }
+        if (!narrowing.empty()) crease_y[s] = 0.5 * (g0 + g1);
       }
       zs[s] = apex + wedge_rest(narrowing, apex);
-      if (!narrowing.empty()) crease_y[s] = 0.5 * (g0_apex + g1_apex);
     }
     z_ax = 0.5 * (zs[0] + zs[1]);
     z_ax_low = std::min(zs[0], zs[1]);
@@ -1372,11 +1371,14 @@ void Detector::run() {
         sl[i] = slope_over(yy[i] - 30, yy[i]), sr[i] = slope_over(yy[i], yy[i] + 15);
         bend[i] = sr[i] - sl[i];
       }
+      // A local maximum of the bend in the outer 65% of the profile.
+      auto bend_peak = [&](std::size_t i) {
+        return std::isfinite(bend[i]) && yy[i] - yy.front() >= 0.35 * (yy.back() - yy.front()) &&
+               !(bend[i - 1] > bend[i]) && !(bend[i + 1] > bend[i]);
+      };
       int k = -1;
       for (std::size_t i = 1; i + 1 < yy.size(); ++i) {
-        if (!std::isfinite(bend[i]) || yy[i] - yy.front() < 0.35 * (yy.back() - yy.front())) continue;
-        const bool peak = !(bend[i - 1] > bend[i]) && !(bend[i + 1] > bend[i]);
-        if (peak && bend[i] >= 0.25 && sr[i] >= 0.55 && sl[i] < 0.65) {
+        if (bend_peak(i) && bend[i] >= 0.25 && sr[i] >= 0.55 && sl[i] < 0.65) {
           k = int(i);
           break;
         }
@@ -1392,18 +1394,13 @@ void Detector::run() {
       // axis, the break is that; the acromion is then the profile's sharpest
       // bend inside those bounds, however mild.
       if (k >= 0) {
-        const ArmAxis& a = arm[s];
         double limit = 0.5 * A["chestbreadth"] + 0.05 * H;
         if (std::isfinite(crease_y[s])) limit = std::min(limit, crease_y[s] + 0.05 * H);
-        if (a.ok && std::abs(a.d.z()) > 1e-6)
-          limit = std::min(limit, sy * (a.p.y() + (tz[k] - a.p.z()) / a.d.z() * a.d.y()) + 0.055 * H);
+        if (const double ya = arm[s].y_at(tz[k]); std::isfinite(ya)) limit = std::min(limit, sy * ya + 0.055 * H);
         if (yy[k] > limit) {
           int m = -1;
-          for (std::size_t i = 1; i + 1 < yy.size() && yy[i] <= limit; ++i) {
-            if (!std::isfinite(bend[i]) || yy[i] - yy.front() < 0.35 * (yy.back() - yy.front())) continue;
-            const bool peak = !(bend[i - 1] > bend[i]) && !(bend[i + 1] > bend[i]);
-            if (peak && bend[i] > 0 && (m < 0 || bend[i] > bend[std::size_t(m)])) m = int(i);
-          }
+          for (std::size_t i = 1; i + 1 < yy.size() && yy[i] <= limit; ++i)
+            if (bend_peak(i) && bend[i] > 0 && (m < 0 || bend[i] > bend[std::size_t(m)])) m = int(i);
           k = m;
         }
       }

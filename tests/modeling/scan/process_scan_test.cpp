@@ -303,10 +303,9 @@ TEST(ProcessScan, apple_shaped_mens_bust_and_hip_are_not_the_belly) {
     ASSERT_NO_THROW(r = process_scan(scan.points, {}, name));
     const auto& t = truth.measured.values;
     const auto& m = r.measured.values;
-    bool fb = false;
     std::string rule;
     for (const auto& l : r.report.landmarks)
-      if (l.name == "bust") fb = l.fell_back, rule = l.rule;
+      if (l.name == "bust") rule = l.rule;
     std::printf("%s: bust height %+7.1f mm (%s), hip height %+7.1f mm\n", name.c_str(),
                 m["bust_height"] - t["bust_height"], rule.c_str(), m["hip_height"] - t["hip_height"]);
     EXPECT_NEAR(m["bust_height"], t["bust_height"], 40);
