@@ -1711,6 +1711,44 @@ Contour armpit_slice(Detector& d, double z_armpit, double z_bust) {
   return best;
 }
 
+// The sectors of a torso slice that the scan did not see, taken again from the
+// synthesised section (the shape prior, Wang-Qin-Guan §3) instead of from the
+// slice's own hole fill. The torso's sides under hanging arms are the usual
+// such holes, and their middles are the slice's breadth: the thin-plate fill
+// (§5.4) carries the rounding of the visible corners on across a side that is
+// flat, and read the sides 5-8 mm out on bench_scan's men (bust breadth +14 mm
+// on one, with his visible ends within 1 mm of the truth). The prior, scaled to
+// the seen sectors' radii, is shifted over each run of holes so that it meets
+// the data at both of the run's ends. `centre` is the slice's, relative to the
+// section's.
+void fill_from_prior(Polar& p, const Section& sec, const Vec2& centre) {
+  const int B = p.bins();
+  if (p.holes == 0 || p.holes > B / 2) return;
+  Points2 prior = section_contour(sec.radii, sec.tension);
+  prior.rowwise() -= centre.transpose();
+  std::vector<double> angles(std::size_t(B), 0.0);
+  for (int j = 0; j < B; ++j) angles[std::size_t(j)] = p.angle(j);
+  std::vector<double> rp = polar_resample(prior, angles);
+  double seen_data = 0, seen_prior = 0;
+  for (int j = 0; j < B; ++j)
+    if (p.seen[j]) seen_data += p.r[j], seen_prior += rp[std::size_t(j)];
+  if (!(seen_prior > 0)) return;
+  for (double& r : rp) r *= seen_data / seen_prior;
+  auto wrap = [B](int j) { return ((j % B) + B) % B; };
+  for (int j = 0; j < B; ++j) {
+    if (p.seen[j] || p.seen[wrap(j - 1)] == 0) continue;  // the first hole of a run
+    int b = j;
+    while (!p.seen[wrap(b)]) ++b;
+    const int a = j - 1, n = b - a;
+    const double da = p.r[wrap(a)] - rp[std::size_t(wrap(a))], db = p.r[wrap(b)] - rp[std::size_t(wrap(b))];
+    const double lo = 0.8 * std::min(p.r[wrap(a)], p.r[wrap(b)]), hi = 1.25 * std::max(p.r[wrap(a)], p.r[wrap(b)]);
+    for (int k = a + 1; k < b; ++k) {
+      const double t = double(k - a) / n;
+      p.r[std::size_t(wrap(k))] = std::clamp(rp[std::size_t(wrap(k))] + da + (db - da) * t, lo, hi);
+    }
+  }
+}
+
 // Convex-hull perimeter of a section's ring sampled at `angles`, as measure()
 // takes a girth.
 double ring_girth(const Section& s, const std::vector<double>& angles) {
@@ -1784,10 +1822,11 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
     const Plane pl = plane_with(sec.centre, sec.normal, sec.reference);
     if (part == 0) {
       // Torso: the horizontal slice without the arms, about the section's centre.
-      const Contour c = name == "armpit"
-                            ? armpit_slice(d, sec.centre.z(), model.sections[topo.section("bust")].centre.z())
-                            : d.torso_slice(sec.centre.z());
+      Contour c = name == "armpit"
+                      ? armpit_slice(d, sec.centre.z(), model.sections[topo.section("bust")].centre.z())
+                      : d.torso_slice(sec.centre.z());
       if (!c.ok) continue;
+      fill_from_prior(c.polar, sec, c.centre - sec.centre.head<2>());
       slice = polygon(c.polar);
       slice.col(0).array() += c.centre.x() - sec.centre.x();
       slice.col(1).array() += c.centre.y() - sec.centre.y();

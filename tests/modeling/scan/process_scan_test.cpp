@@ -340,6 +340,24 @@ TEST(ProcessScan, a_chest_hidden_at_the_sides_is_found_in_front) {
   EXPECT_TRUE(found);
 }
 
+// Two men of the bench's first hundred whose arms hide the sides of their
+// chest from the scanner: the slice's thin-plate fill carried the rounding of
+// the visible corners on across flat sides and read their bust breadth +20
+// and +23 mm. The unseen sectors now come from the fitted section's own shape
+// (+0.1 and +2.0 mm).
+TEST(ProcessScan, sides_hidden_under_the_arms_keep_the_bust_breadth) {
+  const auto people = bench::draw_people(58, 1, "bench");
+  for (int i : {31, 57}) {
+    const Person& man = people[std::size_t(i)];
+    SCOPED_TRACE(man.id);
+    const SynthesisResult truth = synthesize_body(man, {.arm_abduction_deg = bench::accuracy_abduction(1, i)});
+    const ScanSimResult scan = simulate_scan(build_mesh(truth.model), {}, bench::accuracy_scan_seed(1, i));
+    ScanResult r;
+    ASSERT_NO_THROW(r = process_scan(scan.points, {}, man.id));
+    EXPECT_NEAR(r.measured.values["bust_breadth"], truth.measured.values["bust_breadth"], 6);
+  }
+}
+
 // The heaviest man of 200 with his arms out: his round shoulder runs on into
 // the arm's top at the shoulder line's slope, and the first sharp break of the
 // top profile is where the coronal band leaves the arm, 6-7% of stature outside
