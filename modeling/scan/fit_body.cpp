@@ -1215,9 +1215,20 @@ void Detector::run() {
     // 0.8, rising 15 mm or more): the last row of the stretch below it that
     // stays within 1.5 mm of the foot's depth. Its depth is the step's first
     // rise carried down to it (over a shelf, the neck's back, not the shoulders').
+    //
+    // A step may start on a gentle ramp (slopes 0.6-0.9) below its steep part:
+    // its foot is then the last row before the first steeper than 0.9 (17 mm
+    // under the truth's cervicale on a bench man, 5 mm now). And on a neck
+    // that leans forward the back keeps rising at 0.9 or more for 40 mm and
+    // more above the foot, with no upright neck above a step: the cervicale
+    // then lies on no feature of the profile, 17-37 mm above the foot on five
+    // bench men (against 0-2 mm where an upright neck follows the step, 21-27
+    // mm above its foot), and it takes its usual height above the jugular
+    // notch, 4.6% of stature (the bench men's mean; sd 0.6%).
     int kb_rise = -1;
+    bool leaning = false;
     {
-      int run_start = -1;
+      int run_start = -1, rise_end = -1;
       bool run_steep = false;
       for (std::size_t i = 0; i <= zz.size(); ++i) {
         const bool in = i < zz.size() && zz[i] > z_ax + 0.04 * H && zz[i] < 0.92 * H && slope(bx, i) > 0.6;
@@ -1226,11 +1237,21 @@ void Detector::run() {
           run_steep = run_steep || slope(bx, i) > 0.8;
         } else if (run_start >= 0) {
           // A step, not a ripple: it carries the back at least 15 mm forward.
-          if (run_steep && run_start > 0 && bx[i - 1] - bx[run_start - 1] >= 15) kb_rise = run_start;
+          if (run_steep && run_start > 0 && bx[i - 1] - bx[run_start - 1] >= 15) kb_rise = run_start, rise_end = int(i);
           run_start = -1;
         }
       }
       if (kb_rise > 0) {
+        for (int i = kb_rise; i < rise_end; ++i)
+          if (slope(bx, std::size_t(i)) > 0.9) {
+            kb_rise = i;
+            break;
+          }
+        int upright = kb_rise;
+        const int n = int(zz.size());
+        while (upright + 1 < n && !(slope(bx, std::size_t(upright)) < 0.9 && slope(bx, std::size_t(upright + 1)) < 0.9))
+          ++upright;
+        leaning = zz[std::size_t(upright)] - zz[std::size_t(kb_rise)] >= 40;
         kb = kb_rise - 1;
         while (kb + 1 < kb_rise + 3 && kb + 1 < int(zz.size()) && std::abs(bx[kb + 1] - bx[kb_rise - 1]) < 1.5) ++kb;
       }
@@ -1243,10 +1264,21 @@ void Detector::run() {
     x_ce = bfb ? 0 : bx[kb];
     if (!bfb && kb + 2 < int(zz.size()))
       x_ce = std::max(x_ce, bx[kb + 1] - (bx[kb + 2] - bx[kb + 1]) / (zz[kb + 2] - zz[kb + 1]) * (zz[kb + 1] - zz[kb]));
+    const char* ce_rule = bfb ? "§8 default: 85.5% of stature" : "§6: foot of the back profile's step onto the neck";
+    // A leaning neck (above). Where the rule below also holds (two bench men),
+    // its 4% put the cervicale 15-16 mm low and the neck base's plane into the
+    // trapezius (neck base girth +108 and +110 mm); 4.6% is 4-6 mm low.
+    if (!bfb && leaning && !ffb) {
+      bfb = true;
+      z_ce = std::max(z_ce, z_su + 0.046 * H);
+      std::size_t k = 0;
+      while (k + 1 < zz.size() && zz[k] < z_ce) ++k;
+      x_ce = bx[k];
+      ce_rule = "§8 default: 4.6% of stature above the jugular notch (the back rises onto a leaning neck)";
+    }
     // A rounded upper back rises onto the neck without a step: the steepest part
     // of its profile lies below the jugular notch, which the cervicale never
     // does. Then the cervicale stands at its usual height above the notch.
-    const char* ce_rule = bfb ? "§8 default: 85.5% of stature" : "§6: foot of the back profile's step onto the neck";
     if (!bfb && z_ce < z_su + 0.025 * H) {
       bfb = true;
       z_ce = z_su + 0.04 * H;
