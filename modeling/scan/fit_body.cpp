@@ -908,7 +908,25 @@ void Detector::run() {
       prev_z = l.z, prev_breadth = l.breadth;
       if (l.girth > best) best = l.girth, z_bust = l.z;
     }
-    if (best > 0) bust_max = best, z_bust_max = z_bust;
+    // The largest girth a tape finds under the arms is taken clear of them:
+    // from 1.1% of stature under the lower armpit down. Higher, the slice
+    // gathers the arms' inner sides where they join the torso (a MakeHuman man
+    // read his +18 mm at 3 mm under the armpits), and one armpit is often found
+    // high (one side's gap followed over the vault's sparse points: 4-62 mm on
+    // the four MakeHuman scans, the lower side 1-13 mm off). The reference's
+    // slicer puts its men's bust, the top of its range, 1.09-1.12% of stature
+    // under its axilla (the four men of the eight MakeHuman files; the women's
+    // busts lie lower, 21-59 mm under it).
+    {
+      double prev_z = kNaN, prev_breadth = kNaN, clear = -1, z_clear = kNaN;
+      for (const auto& l : torso) {
+        if (l.z < z_ax - 0.12 * H || l.z > z_ax_low - 0.011 * H) continue;
+        if (std::isfinite(prev_breadth) && l.breadth > prev_breadth + 10 + (l.z - prev_z)) break;
+        prev_z = l.z, prev_breadth = l.breadth;
+        if (l.girth > clear) clear = l.girth, z_clear = l.z;
+      }
+      if (clear > 0) bust_max = clear, z_bust_max = z_clear;
+    }
     // A largest girth in the range's lowest quarter on a plateau down to the
     // belly: the chest, hidden at the sides, may still show in front, as the
     // front profile's protrusion over the hollow below it (a man of the bench's

@@ -493,6 +493,17 @@ TEST(ProcessScan, makehuman_scans_from_another_scanner) {
     EXPECT_NEAR(r.measured.values["calf_girth"], t["calf_girth"].get<double>(), 10) << name;
     EXPECT_NEAR(r.measured.values["bust_girth"], t["bust_girth"].get<double>(), 20) << name;
     EXPECT_NEAR(r.measured.values["waist_girth"], t["waist_girth"].get<double>(), 15) << name;
+    // The reference's own definition (the scan report's largest girth under
+    // the arms): +10.7 and +18.2 mm when it was taken up to 4 mm under the mean
+    // armpit, where the slice gathers the arms' inner sides; +2.9 and +0.7 from
+    // 1.1% of stature under the lower one.
+    bool found = false;
+    for (const auto& g : r.report.extremal_girths)
+      if (g.name == "bust_girth_max") {
+        found = true;
+        EXPECT_NEAR(g.value_mm, t["bust_girth"].get<double>(), 6) << name;
+      }
+    EXPECT_TRUE(found) << name;
   }
 }
 
