@@ -318,6 +318,22 @@ TEST(ProcessScan, apple_shaped_mens_bust_and_hip_are_not_the_belly) {
   EXPECT_LE(hip_errors[4], 8.0) << "median |hip height error| (the upper of the middle two)";
 }
 
+// Body `i` of bench_scan's accuracy table drawn with `seed`: synthesised,
+// scanned and run through the pipeline as the bench does.
+struct BenchBody {
+  Person person;
+  SynthesisResult truth;
+  ScanResult r;
+};
+BenchBody bench_body(std::uint64_t seed, int i) {
+  BenchBody b;
+  b.person = bench::draw_people(i + 1, seed, "bench")[std::size_t(i)];
+  b.truth = synthesize_body(b.person, {.arm_abduction_deg = bench::accuracy_abduction(seed, i)});
+  const ScanSimResult scan = simulate_scan(build_mesh(b.truth.model), {}, bench::accuracy_scan_seed(seed, i));
+  b.r = process_scan(scan.points, {}, b.person.id);
+  return b;
+}
+
 // Body 7 of bench_scan --seed 2: his chest under the armpits is hidden at the
 // sides (its slice reads 1099 mm), and his largest girth (1216 mm) is on the
 // plateau down to the belly, 10% of stature under the armpits: the bust was
@@ -325,12 +341,10 @@ TEST(ProcessScan, apple_shaped_mens_bust_and_hip_are_not_the_belly) {
 // front below it, 1 mm from the truth's bust. The scan report's largest girth
 // stays the range's largest.
 TEST(ProcessScan, a_chest_hidden_at_the_sides_is_found_in_front) {
-  const Person man = bench::draw_people(8, 2, "bench")[7];
-  const SynthesisResult truth = synthesize_body(man, {.arm_abduction_deg = bench::accuracy_abduction(2, 7)});
-  const ScanSimResult scan = simulate_scan(build_mesh(truth.model), {}, bench::accuracy_scan_seed(2, 7));
-  ScanResult r;
-  ASSERT_NO_THROW(r = process_scan(scan.points, {}, man.id));
-  const auto& t = truth.measured.values;
+  BenchBody b;
+  ASSERT_NO_THROW(b = bench_body(2, 7));
+  const ScanResult& r = b.r;
+  const auto& t = b.truth.measured.values;
   const auto& m = r.measured.values;
   EXPECT_NEAR(m["bust_height"], t["bust_height"], 15);
   bool found = false;
@@ -349,15 +363,11 @@ TEST(ProcessScan, a_chest_hidden_at_the_sides_is_found_in_front) {
 // and +23 mm. The unseen sectors now come from the fitted section's own shape
 // (+0.1 and +2.0 mm).
 TEST(ProcessScan, sides_hidden_under_the_arms_keep_the_bust_breadth) {
-  const auto people = bench::draw_people(58, 1, "bench");
   for (int i : {31, 57}) {
-    const Person& man = people[std::size_t(i)];
-    SCOPED_TRACE(man.id);
-    const SynthesisResult truth = synthesize_body(man, {.arm_abduction_deg = bench::accuracy_abduction(1, i)});
-    const ScanSimResult scan = simulate_scan(build_mesh(truth.model), {}, bench::accuracy_scan_seed(1, i));
-    ScanResult r;
-    ASSERT_NO_THROW(r = process_scan(scan.points, {}, man.id));
-    EXPECT_NEAR(r.measured.values["bust_breadth"], truth.measured.values["bust_breadth"], 6);
+    SCOPED_TRACE(i);
+    BenchBody b;
+    ASSERT_NO_THROW(b = bench_body(1, i));
+    EXPECT_NEAR(b.r.measured.values["bust_breadth"], b.truth.measured.values["bust_breadth"], 6) << b.person.id;
   }
 }
 
@@ -367,16 +377,12 @@ TEST(ProcessScan, sides_hidden_under_the_arms_keep_the_bust_breadth) {
 // ramp (20 mm low). Both a few millimetres off now; the neck base's plane,
 // through the cervicale, no longer cuts the trapezius.
 TEST(ProcessScan, cervicale_on_a_leaning_neck_is_not_the_foot_of_the_step) {
-  const auto people = bench::draw_people(64, 1, "bench");
   for (int i : {25, 63}) {
-    const Person& man = people[std::size_t(i)];
-    SCOPED_TRACE(man.id);
-    const SynthesisResult truth = synthesize_body(man, {.arm_abduction_deg = bench::accuracy_abduction(1, i)});
-    const ScanSimResult scan = simulate_scan(build_mesh(truth.model), {}, bench::accuracy_scan_seed(1, i));
-    ScanResult r;
-    ASSERT_NO_THROW(r = process_scan(scan.points, {}, man.id));
-    const auto& t = truth.measured.values;
-    const auto& m = r.measured.values;
+    SCOPED_TRACE(i);
+    BenchBody b;
+    ASSERT_NO_THROW(b = bench_body(1, i));
+    const auto& t = b.truth.measured.values;
+    const auto& m = b.r.measured.values;
     EXPECT_NEAR(m["cervicale_height"], t["cervicale_height"], 10);
     EXPECT_NEAR(m["neck_base_girth"], t["neck_base_girth"], 25);
   }
