@@ -1462,6 +1462,17 @@ void Detector::run() {
     V["acromion_height"] = 0.5 * (acro[0].z() + acro[1].z());
     V["shoulder_breadth"] = std::abs(acro[0].y() - acro[1].y());
     A["biacromialbreadth"] = V["shoulder_breadth"];
+    // Sex, for synthesis's priors: Fisher's linear discriminant of ANSUR II's
+    // training rows on ln(chest / buttock circumference) and ln(biacromial /
+    // hip breadth), which misreads 9% of its women and 6% of its men. The
+    // bust's prominence over the girth 4% of stature under it (above) calls
+    // most men women: 14 of the bench's first 20 (a man's chest tapers as
+    // much), who were then built from the women's priors.
+    {
+      const double bg = V["bust_girth"], hg = V["hip_girth"], sb = V["shoulder_breadth"], hb = V["hip_breadth"];
+      if (bg > 0 && hg > 0 && sb > 0 && hb > 0)
+        out.female = 34.24 * std::log(bg / hg) + 25.47 * std::log(sb / hb) <= 2.092;
+    }
     // Shoulder length: from the side neck point (the lateral point of the neck
     // base section) to the acromion. The shoulder's top between them is nearly
     // straight (the model's tape runs over one ring between them): the chord.

@@ -525,6 +525,25 @@ TEST(ProcessScan, makehuman_woman_bust_below_the_arms_and_natural_waist) {
   EXPECT_NEAR(r.measured.values["waist_girth"], t["waist_girth"].get<double>(), 20);
 }
 
+// Sex, which picks synthesis's priors, from the cloud: the bust's prominence
+// over the girth below it called most men women (14 of the bench's first 20:
+// a man's chest tapers as much). Now a discriminant of ANSUR II's rows on the
+// chest-to-hip girth and shoulder-to-hip breadth ratios.
+TEST(ProcessScan, the_cloud_tells_men_from_women) {
+  const auto people = bench::draw_people(12, 1, "bench");
+  int wrong = 0;
+  for (int i = 0; i < 12; ++i) {
+    const Person& p = people[std::size_t(i)];
+    const SynthesisResult truth = synthesize_body(p, {.arm_abduction_deg = bench::accuracy_abduction(1, i)});
+    const ScanSimResult scan = simulate_scan(build_mesh(truth.model), {}, bench::accuracy_scan_seed(1, i));
+    const FrameResult f = normalize_frame(scan.points, {});
+    const OrientResult o = orient(filter_noise(f.points, {}).points, {});
+    const bool female = measure_cloud(o.points).female;
+    if (female != (p.sex == Sex::female)) ++wrong, std::printf("%s read as %s\n", p.id.c_str(), female ? "a woman" : "a man");
+  }
+  EXPECT_LE(wrong, 1) << "of 12";
+}
+
 // The flexed biceps that synthesis builds the upper arm (0.9 of it, half-way
 // down) and the elbow (0.88 of that) from was the largest girth above the
 // elbow: the deltoid's, or the shoulder's, 40-70 mm over. Where an elbow's own
