@@ -901,13 +901,19 @@ void Detector::run() {
   bool bust_fb = false;
   double bust_max = kNaN, z_bust_max = kNaN;  // the range's largest girth, whatever the bust
   {
-    double best = -1, prev_z = kNaN, prev_breadth = kNaN;
-    for (const auto& l : torso) {
-      if (l.z < z_ax - 0.12 * H || l.z >= z_ax - 4) continue;
-      if (std::isfinite(prev_breadth) && l.breadth > prev_breadth + 10 + (l.z - prev_z)) break;
-      prev_z = l.z, prev_breadth = l.breadth;
-      if (l.girth > best) best = l.girth, z_bust = l.z;
-    }
+    // The largest girth (and its level) from 12% of stature under the armpits
+    // up to z_top, ending at the first jump of the breadth.
+    auto largest_girth_under = [&](double z_top) {
+      double best = -1, z_best = kNaN, prev_z = kNaN, prev_breadth = kNaN;
+      for (const auto& l : torso) {
+        if (l.z < z_ax - 0.12 * H || l.z >= z_top) continue;
+        if (std::isfinite(prev_breadth) && l.breadth > prev_breadth + 10 + (l.z - prev_z)) break;
+        prev_z = l.z, prev_breadth = l.breadth;
+        if (l.girth > best) best = l.girth, z_best = l.z;
+      }
+      return std::pair{best, z_best};
+    };
+    z_bust = largest_girth_under(z_ax - 4).second;
     // The largest girth a tape finds under the arms is taken clear of them:
     // from 1.1% of stature under the lower armpit down. Higher, the slice
     // gathers the arms' inner sides where they join the torso (a MakeHuman man
@@ -917,16 +923,8 @@ void Detector::run() {
     // slicer puts its men's bust, the top of its range, 1.09-1.12% of stature
     // under its axilla (the four men of the eight MakeHuman files; the women's
     // busts lie lower, 21-59 mm under it).
-    {
-      double prev_z = kNaN, prev_breadth = kNaN, clear = -1, z_clear = kNaN;
-      for (const auto& l : torso) {
-        if (l.z < z_ax - 0.12 * H || l.z > z_ax_low - 0.011 * H) continue;
-        if (std::isfinite(prev_breadth) && l.breadth > prev_breadth + 10 + (l.z - prev_z)) break;
-        prev_z = l.z, prev_breadth = l.breadth;
-        if (l.girth > clear) clear = l.girth, z_clear = l.z;
-      }
-      if (clear > 0) bust_max = clear, z_bust_max = z_clear;
-    }
+    if (const auto [clear, z_clear] = largest_girth_under(z_ax_low - 0.011 * H); clear > 0)
+      bust_max = clear, z_bust_max = z_clear;
     // A largest girth in the range's lowest quarter on a plateau down to the
     // belly: the chest, hidden at the sides, may still show in front, as the
     // front profile's protrusion over the hollow below it (a man of the bench's
@@ -961,9 +959,6 @@ void Detector::run() {
     // Never broader than the bust's own slice: a slice under an armpit found
     // too high still holds the arms.
     A["chestbreadth"] = std::min(chest_b / 0.97, l.breadth);
-    // Sex from the bust's prominence over the underbust (synthesis shapes breasts).
-    const Level u = level_at(z_bust - 0.04 * H);
-    out.female = l.girth - u.girth > 0.06 * l.girth;
     landmark("bust", z_bust, bust_fb,
              bust_fb      ? "§8 default: 3.35% of stature under the armpits (the girth rises to the range's foot)"
              : bust_front ? "§6: the chest's forward protrusion below the armpits (the largest girth is the belly's)"
@@ -1283,15 +1278,19 @@ void Detector::run() {
     if (!bfb && kb + 2 < int(zz.size()))
       x_ce = std::max(x_ce, bx[kb + 1] - (bx[kb + 2] - bx[kb + 1]) / (zz[kb + 2] - zz[kb + 1]) * (zz[kb + 1] - zz[kb]));
     const char* ce_rule = bfb ? "§8 default: 85.5% of stature" : "§6: foot of the back profile's step onto the neck";
+    // The back profile's depth at the first row at or above z.
+    auto back_at = [&](double z) {
+      std::size_t k = 0;
+      while (k + 1 < zz.size() && zz[k] < z) ++k;
+      return bx[k];
+    };
     // A leaning neck (above). Where the rule below also holds (two bench men),
     // its 4% put the cervicale 15-16 mm low and the neck base's plane into the
     // trapezius (neck base girth +108 and +110 mm); 4.6% is 4-6 mm low.
     if (!bfb && leaning && !ffb) {
       bfb = true;
       z_ce = std::max(z_ce, z_su + 0.046 * H);
-      std::size_t k = 0;
-      while (k + 1 < zz.size() && zz[k] < z_ce) ++k;
-      x_ce = bx[k];
+      x_ce = back_at(z_ce);
       ce_rule = "§8 default: 4.6% of stature above the jugular notch (the back rises onto a leaning neck)";
     }
     // A rounded upper back rises onto the neck without a step: the steepest part
@@ -1300,9 +1299,7 @@ void Detector::run() {
     if (!bfb && z_ce < z_su + 0.025 * H) {
       bfb = true;
       z_ce = z_su + 0.04 * H;
-      std::size_t k = 0;
-      while (k + 1 < zz.size() && zz[k] < z_ce) ++k;
-      x_ce = bx[k];
+      x_ce = back_at(z_ce);
       ce_rule = "§8 default: 4% of stature above the jugular notch (the back profile has no step)";
     }
     V["front_neck_height"] = z_su;
@@ -1465,13 +1462,17 @@ void Detector::run() {
     // Sex, for synthesis's priors: Fisher's linear discriminant of ANSUR II's
     // training rows on ln(chest / buttock circumference) and ln(biacromial /
     // hip breadth), which misreads 9% of its women and 6% of its men. The
-    // bust's prominence over the girth 4% of stature under it (above) calls
-    // most men women: 14 of the bench's first 20 (a man's chest tapers as
-    // much), who were then built from the women's priors.
+    // bust's prominence over the girth 4% of stature under it, kept for a scan
+    // without those four, calls most men women: 14 of the bench's first 20 (a
+    // man's chest tapers as much), who were then built from the women's priors.
     {
       const double bg = V["bust_girth"], hg = V["hip_girth"], sb = V["shoulder_breadth"], hb = V["hip_breadth"];
-      if (bg > 0 && hg > 0 && sb > 0 && hb > 0)
+      if (bg > 0 && hg > 0 && sb > 0 && hb > 0) {
         out.female = 34.24 * std::log(bg / hg) + 25.47 * std::log(sb / hb) <= 2.092;
+      } else {
+        const Level b = level_at(z_bust), u = level_at(z_bust - 0.04 * H);
+        out.female = b.girth - u.girth > 0.06 * b.girth;
+      }
     }
     // Shoulder length: from the side neck point (the lateral point of the neck
     // base section) to the acromion. The shoulder's top between them is nearly

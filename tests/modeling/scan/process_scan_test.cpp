@@ -318,19 +318,24 @@ TEST(ProcessScan, apple_shaped_mens_bust_and_hip_are_not_the_belly) {
   EXPECT_LE(hip_errors[4], 8.0) << "median |hip height error| (the upper of the middle two)";
 }
 
-// Body `i` of bench_scan's accuracy table drawn with `seed`: synthesised,
-// scanned and run through the pipeline as the bench does.
+// Body `i` of bench_scan's accuracy table drawn with `seed`: synthesised and
+// scanned as the bench does, and (bench_body) run through the pipeline.
 struct BenchBody {
   Person person;
   SynthesisResult truth;
+  ScanSimResult scan;
   ScanResult r;
 };
-BenchBody bench_body(std::uint64_t seed, int i) {
+BenchBody bench_scan_of(std::uint64_t seed, int i) {
   BenchBody b;
   b.person = bench::draw_people(i + 1, seed, "bench")[std::size_t(i)];
   b.truth = synthesize_body(b.person, {.arm_abduction_deg = bench::accuracy_abduction(seed, i)});
-  const ScanSimResult scan = simulate_scan(build_mesh(b.truth.model), {}, bench::accuracy_scan_seed(seed, i));
-  b.r = process_scan(scan.points, {}, b.person.id);
+  b.scan = simulate_scan(build_mesh(b.truth.model), {}, bench::accuracy_scan_seed(seed, i));
+  return b;
+}
+BenchBody bench_body(std::uint64_t seed, int i) {
+  BenchBody b = bench_scan_of(seed, i);
+  b.r = process_scan(b.scan.points, {}, b.person.id);
   return b;
 }
 
@@ -530,16 +535,14 @@ TEST(ProcessScan, makehuman_woman_bust_below_the_arms_and_natural_waist) {
 // a man's chest tapers as much). Now a discriminant of ANSUR II's rows on the
 // chest-to-hip girth and shoulder-to-hip breadth ratios.
 TEST(ProcessScan, the_cloud_tells_men_from_women) {
-  const auto people = bench::draw_people(12, 1, "bench");
   int wrong = 0;
   for (int i = 0; i < 12; ++i) {
-    const Person& p = people[std::size_t(i)];
-    const SynthesisResult truth = synthesize_body(p, {.arm_abduction_deg = bench::accuracy_abduction(1, i)});
-    const ScanSimResult scan = simulate_scan(build_mesh(truth.model), {}, bench::accuracy_scan_seed(1, i));
-    const FrameResult f = normalize_frame(scan.points, {});
+    const BenchBody b = bench_scan_of(1, i);
+    const FrameResult f = normalize_frame(b.scan.points, {});
     const OrientResult o = orient(filter_noise(f.points, {}).points, {});
     const bool female = measure_cloud(o.points).female;
-    if (female != (p.sex == Sex::female)) ++wrong, std::printf("%s read as %s\n", p.id.c_str(), female ? "a woman" : "a man");
+    if (female != (b.person.sex == Sex::female))
+      ++wrong, std::printf("%s read as %s\n", b.person.id.c_str(), female ? "a woman" : "a man");
   }
   EXPECT_LE(wrong, 1) << "of 12";
 }
