@@ -1011,54 +1011,6 @@ void Detector::run() {
     A["iliocristaleheight"] = z_waist;
     landmark("waist", z_waist, fb, fb ? "§8 default: half-way between hip and bust" : "smallest girth between hip and bust");
   }
-  // Navel (§6 rules 4-6): a dimple on the front centre line between hip and
-  // waist; without one, the belly's most anterior point; else the default
-  // proportion.
-  double z_om = kNaN;
-  {
-    std::vector<double> zz, fx;
-    for (const auto& l : torso)
-      if (l.z > z_hip + 20 && l.z < z_waist - 5) zz.push_back(l.z), fx.push_back(l.front);
-    std::string rule;
-    bool fb = false;
-    // Dimple: the front dips at least 5 mm below the line of its neighbours
-    // 12 mm away, away from the hip and the waist.
-    double deepest = 5;
-    for (int i = 4; i + 4 < int(zz.size()); ++i) {
-      if (zz[i] < z_hip + 0.04 * H || zz[i] > z_waist - 0.01 * H) continue;
-      const double dip = 0.5 * (fx[i - 4] + fx[i + 4]) - fx[i];
-      if (dip > deepest) deepest = dip, z_om = zz[i];
-    }
-    if (std::isfinite(z_om)) {
-      rule = "§6 rule 4: navel dimple on the front centre line";
-    } else if (zz.size() > 8) {
-      // The belly's apex, when it stands out from both ends.
-      const auto it = std::max_element(fx.begin(), fx.end());
-      const int i = int(it - fx.begin());
-      if (i > 1 && i + 2 < int(fx.size()) && *it > fx.front() + 4 && *it > fx.back() + 4)
-        z_om = zz[i], rule = "§6 rule 5: most anterior point of the abdomen";
-    }
-    if (!std::isfinite(z_om)) {
-      // ANSUR II means: the navel lies 0.76 (women) to 0.83 (men) of the way
-      // from the buttock to the natural waist.
-      // An apple-shaped body has no waist above the hip: then 60% of stature.
-      fb = true;
-      if (z_waist > z_hip + 100) {
-        z_om = std::clamp(z_hip + 0.79 * (z_waist - z_hip), z_hip + 40, z_waist - 15);
-        rule = "§8 default: 0.79 of the way from the hip to the natural waist";
-      } else {
-        z_om = std::max(0.601 * H, z_hip + 40);
-        rule = "§8 default: 60% of stature";
-      }
-    }
-    const Level l = level_at(z_om);
-    V["omphalion_height"] = z_om;
-    V["omphalion_waist_girth"] = l.girth;
-    V["waist_breadth"] = l.breadth;
-    V["waist_depth"] = l.depth;
-    landmark("omphalion", z_om, fb, rule);
-  }
-
   // The torso's girths at their extremes (ExtremalGirth), on the same slices.
   {
     double hip = -1, z_h = kNaN;
@@ -1483,6 +1435,62 @@ void Detector::run() {
       sl += (acro[s] - side_neck).norm();
     }
     V["shoulder_length"] = sl / 2;
+  }
+
+  // Navel (§6 rules 4-6): a dimple on the front centre line between hip and
+  // waist; without one, the belly's most anterior point; else the default
+  // proportion.
+  double z_om = kNaN;
+  {
+    std::vector<double> zz, fx;
+    for (const auto& l : torso)
+      if (l.z > z_hip + 20 && l.z < z_waist - 5) zz.push_back(l.z), fx.push_back(l.front);
+    std::string rule;
+    bool fb = false;
+    // Dimple: the front dips at least 5 mm below the line of its neighbours
+    // 12 mm away, away from the hip and the waist.
+    double deepest = 5;
+    for (int i = 4; i + 4 < int(zz.size()); ++i) {
+      if (zz[i] < z_hip + 0.04 * H || zz[i] > z_waist - 0.01 * H) continue;
+      const double dip = 0.5 * (fx[i - 4] + fx[i + 4]) - fx[i];
+      if (dip > deepest) deepest = dip, z_om = zz[i];
+    }
+    if (std::isfinite(z_om)) {
+      rule = "§6 rule 4: navel dimple on the front centre line";
+    } else if (zz.size() > 8) {
+      // The belly's apex, when it stands out from both ends: 4 mm over the
+      // hip's side, 2 over the waist's (a belly that only levels off under
+      // the waist, 2-4 mm over it, was left to the default, 34 mm high on one
+      // bench woman).
+      const auto it = std::max_element(fx.begin(), fx.end());
+      const int i = int(it - fx.begin());
+      if (i > 1 && i + 2 < int(fx.size()) && *it > fx.front() + 4 && *it > fx.back() + 2)
+        z_om = zz[i], rule = "§6 rule 5: most anterior point of the abdomen";
+    }
+    if (!std::isfinite(z_om)) {
+      // ANSUR II means: the navel lies 0.76 (women) to 0.83 (men) of the way
+      // from the buttock to the natural waist (its waist half-way between
+      // the tenth rib and the iliac crest; the sd is 0.09, 15-19 mm, and
+      // stature and crotch height explain little more). Between the scan's
+      // hip and smallest girth, on the bench's first draw: 0.73 (women) and
+      // 0.79 (men), which the default takes; the sex is the discriminant's.
+      // An apple-shaped body has no waist above the hip: then 60% of stature.
+      fb = true;
+      if (z_waist > z_hip + 100) {
+        const double f = out.female ? 0.73 : 0.79;
+        z_om = std::clamp(z_hip + f * (z_waist - z_hip), z_hip + 40, z_waist - 15);
+        rule = fmt::format("§8 default: {:.2f} of the way from the hip to the natural waist", f);
+      } else {
+        z_om = std::max(0.601 * H, z_hip + 40);
+        rule = "§8 default: 60% of stature";
+      }
+    }
+    const Level l = level_at(z_om);
+    V["omphalion_height"] = z_om;
+    V["omphalion_waist_girth"] = l.girth;
+    V["waist_breadth"] = l.breadth;
+    V["waist_depth"] = l.depth;
+    landmark("omphalion", z_om, fb, rule);
   }
 
   // Upper-trunk depth: the front-back extent of the centre line at mid-armscye

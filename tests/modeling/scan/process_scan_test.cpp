@@ -376,6 +376,24 @@ TEST(ProcessScan, sides_hidden_under_the_arms_keep_the_bust_breadth) {
   }
 }
 
+// A woman of the bench's first hundred whose belly levels off 3 mm over the
+// front at the waist: the apex rule asked for 4, and the default (then 0.79 of
+// the way from the hip to the waist, men's and women's alike) put her navel
+// 34 mm high. The apex rule now takes her (0.5 mm off).
+TEST(ProcessScan, navel_on_a_belly_that_levels_off_is_its_apex) {
+  BenchBody b;
+  ASSERT_NO_THROW(b = bench_body(1, 2));
+  ASSERT_EQ(b.person.sex, Sex::female);
+  EXPECT_NEAR(b.r.measured.values["omphalion_height"], b.truth.measured.values["omphalion_height"], 5);
+  bool found = false;
+  for (const auto& l : b.r.report.landmarks)
+    if (l.name == "omphalion") {
+      found = true;
+      EXPECT_FALSE(l.fell_back) << l.rule;
+    }
+  EXPECT_TRUE(found);
+}
+
 // Two men of the bench's first hundred whose back rises onto the neck without
 // an upright neck above the step: one leans forward from a shelf (cervicale
 // found at the step's foot, 34 mm low), the other's step starts on a gentle
