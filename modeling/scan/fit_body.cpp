@@ -1326,6 +1326,7 @@ void Detector::run() {
   // the shoulder line meets the arm: the acromion.
   Vec3 acro[2];
   {
+    std::vector<Vec3> top_path[2];  // the profile from the neck to the acromion
     for (int s = 0; s < 2; ++s) {
       const double sy = s == 0 ? 1 : -1;
       // The profile in the coronal band through the arm's axis: further back the
@@ -1405,6 +1406,15 @@ void Detector::run() {
       }
       const bool fb = k < 0;
       acro[s] = fb ? Vec3(0, sy * 0.115 * H, 0.815 * H) : Vec3(x_arm, sy * yy[k], tz[k]);
+      // The profile inside the acromion, its range noise smoothed by a running
+      // median of five columns, every third column (9 mm): the tape's path
+      // over the top of the shoulder.
+      for (int i = 2; i + 2 <= k; i += 3) {
+        double w[5];
+        for (int j = 0; j < 5; ++j) w[j] = tz[std::size_t(i - 2 + j)];
+        std::nth_element(w, w + 2, w + 5);
+        top_path[s].emplace_back(x_arm, sy * yy[std::size_t(i)], w[2]);
+      }
       landmark(s == 0 ? "acromion_left" : "acromion_right", acro[s].z(), fb,
                fb ? "§8 default: 81.5% of stature" : "knot of a two-line fit to the shoulder's top profile");
     }
@@ -1427,12 +1437,18 @@ void Detector::run() {
       }
     }
     // Shoulder length: from the side neck point (the lateral point of the neck
-    // base section) to the acromion. The shoulder's top between them is nearly
-    // straight (the model's tape runs over one ring between them): the chord.
+    // base section) to the acromion, through the shoulder's top profile half
+    // way out, as the model's tape runs through one ring between them. On the
+    // bench's first 40 bodies: -2.6 mm (sd 4.6); the chord read -4.3, the
+    // whole profile +3.8 (the band's top rides over the trapezius).
     double sl = 0;
     for (int s = 0; s < 2; ++s) {
       const Vec3 side_neck(nb_c.x(), (s == 0 ? 1 : -1) * neck_half, nb_c.z());
-      sl += (acro[s] - side_neck).norm();
+      const double ym = 0.5 * (neck_half + std::abs(acro[s].y()));
+      const Vec3* mid = nullptr;
+      for (const Vec3& q : top_path[s])
+        if (!mid || std::abs(std::abs(q.y()) - ym) < std::abs(std::abs(mid->y()) - ym)) mid = &q;
+      sl += mid ? (*mid - side_neck).norm() + (acro[s] - *mid).norm() : (acro[s] - side_neck).norm();
     }
     V["shoulder_length"] = sl / 2;
   }
@@ -1690,12 +1706,13 @@ void Detector::run() {
     V["vertical_trunk_girth"] = section_length(pv, 0.5 * H, mid.z() + 30, nullptr);
   }
 
-  // The ANSUR names of the catalogue values, for synthesis (but the surface
-  // lengths whose cloud estimate is not yet trustworthy).
+  // The ANSUR names of the catalogue values, for synthesis (but the vertical
+  // trunk girth, whose cloud estimate errs by more than the population's
+  // spread against synthesis truth: synthesis takes its prior instead. The
+  // shoulder length was its prior too while the cloud took the chord; the
+  // prior read 6.6 mm short on the bench, the profile's path 2.1).
   for (const auto& m : builtin_catalogue().measurements) {
-    // (Measured against synthesis truth these err by more than the population's
-    // spread: bench_scan in the README. Synthesis takes its priors instead.)
-    static const std::set<std::string> kUntrusted = {"vertical_trunk_girth", "shoulder_length"};
+    static const std::set<std::string> kUntrusted = {"vertical_trunk_girth"};
     if (kUntrusted.count(m.name) || (m.name == "neck_base_girth" && !neck_base_trusted)) continue;
     if (!m.ansur.empty() && V.count(m.name) && std::isfinite(V[m.name])) A[m.ansur] = V[m.name];
   }

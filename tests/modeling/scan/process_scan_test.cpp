@@ -376,6 +376,19 @@ TEST(ProcessScan, sides_hidden_under_the_arms_keep_the_bust_breadth) {
   }
 }
 
+// A woman and a man of the bench's first hundred whose shoulder length,
+// synthesis's prior while the cloud's chord read short, was 15 and 14 mm
+// short: the cloud now measures it over the top profile's middle, and
+// synthesis takes it (-2.7 and +0.4 mm).
+TEST(ProcessScan, shoulder_length_is_measured_over_the_shoulder) {
+  for (int i : {14, 33}) {
+    SCOPED_TRACE(i);
+    BenchBody b;
+    ASSERT_NO_THROW(b = bench_body(1, i));
+    EXPECT_NEAR(b.r.measured.values["shoulder_length"], b.truth.measured.values["shoulder_length"], 6) << b.person.id;
+  }
+}
+
 // A woman of the bench's first hundred whose belly levels off 3 mm over the
 // front at the waist: the apex rule asked for 4, and the default (then 0.79 of
 // the way from the hip to the waist, men's and women's alike) put her navel
