@@ -24,6 +24,7 @@ constexpr double kPi = M_PI;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // The lowest crotch height taken, as a share of the height.
 constexpr double kMinCrotchShare = 0.38;
+constexpr double kDefaultCrotchShare = 0.481;
 
 // ---- the cloud, bucketed by height --------------------------------------------
 
@@ -722,16 +723,17 @@ void Detector::run() {
     }
     // No adult's crotch lies under 38% of the stature (the ANSUR II subjects:
     // 42-54%); a lower one is a hole's filled contour sagging between the
-    // thighs, and would be measured as a body with short legs.
-    if (lowest < kMinCrotchShare * H) {
-      throw InvalidInputError(fmt::format(
-          "the crotch found at {:.0f} mm is {:.0f}% of the height, below the {:.0f}% of any adult (a hole "
-          "over the crotch?)",
-          lowest, 100 * lowest / H, 100 * kMinCrotchShare));
-    }
-    zc = lowest;
+    // thighs, and would be measured as a body with short legs. The crotch then
+    // takes the default proportion (§8): 48.1% of stature, ANSUR II's mean
+    // (women 48.0%, men 48.2%, sd 1.5%).
+    const bool fb = lowest < kMinCrotchShare * H;
+    zc = fb ? kDefaultCrotchShare * H : lowest;
     V["crotch_height"] = zc;
-    landmark("crotch", zc, false, "§5.1: lowest point of the mid-sagittal trunk section, where the leg loops join");
+    landmark("crotch", zc, fb,
+             fb ? fmt::format("§8 default: 48.1% of stature (the section's lowest point, {:.0f} mm, is {:.0f}% of it, "
+                              "below any adult's 38%: a hole over the crotch?)",
+                              lowest, 100 * lowest / H)
+                : "§5.1: lowest point of the mid-sagittal trunk section, where the leg loops join");
   }
 
   // Arms: parts of horizontal slices beside the torso, between the crotch and
@@ -1306,7 +1308,7 @@ void Detector::run() {
   // Head: its largest horizontal girth (the brow ring).
   {
     // From above the neck's top (the shoulders of a short neck reach 0.86 H).
-    double best = 0, len = 0, br = 0;
+    double best = 0, len = 0, br = 0, z_brow = 0.5 * (nb_c.z() + H);
     for (double z = std::max(0.86 * H, nb_c.z() + 70 * H / 1700.0); z < 0.96 * H; z += 3) {
       const Slab q = slab(C, horizontal(z), 1.5, 0.13 * H);
       if (q.rows() < 20) continue;
@@ -1314,12 +1316,18 @@ void Detector::run() {
       const Contour c = contour_of(rows_of(q, comps[0].members));
       if (!c.ok) continue;
       const double g = c.round_girth();
-      if (g > best) best = g, len = c.extent_u(), br = c.extent_v();
+      if (g > best) best = g, len = c.extent_u(), br = c.extent_v(), z_brow = z;
     }
-    if (best <= 0) throw InvalidInputError("no head found above the neck");
-    V["head_girth"] = best;
-    A["headlength"] = len;
-    A["headbreadth"] = br;
+    // No slice of the head (a hole over it): synthesis takes its priors for
+    // the head's girth, length and breadth, flagged as a default.
+    if (best > 0) {
+      V["head_girth"] = best;
+      A["headlength"] = len;
+      A["headbreadth"] = br;
+    }
+    landmark("brow", z_brow, best <= 0,
+             best > 0 ? "largest horizontal girth of the head"
+                      : "§8 default: no slice of the head above the neck (a hole over it?): synthesis's priors");
   }
 
   // Shoulders: the top profile from the side of the neck outwards breaks where

@@ -1,16 +1,22 @@
 #pragma once
-/// \file The people of bench_scan's accuracy table, drawn the same way anywhere:
-/// a test can take one of the bench's bodies (its person, arm abduction and scan
-/// seed) to hold a fix the bench found.
+/// \file The people of bench_scan's accuracy table and sweeps, drawn the same way
+/// anywhere: a test can take one of the bench's bodies (its person, arm abduction
+/// and scan seed, and the sweeps' holes) to hold a fix the bench found.
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
+#include <random>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include <Eigen/Geometry>
+
 #include "modeling/synth/population.h"
+#include "modeling/synth/simulate_scan.h"
 
 namespace sartor::bench {
 
@@ -49,6 +55,35 @@ inline double accuracy_abduction(std::uint64_t seed, int i) {
 }
 inline std::uint64_t accuracy_scan_seed(std::uint64_t seed, int i) {
   return derive(seed, std::uint64_t(i), 4);
+}
+
+/// Removes round patches of the scan (radius 80 mm about random vertices of the
+/// body, posed as the scanner posed it) until `fraction` of its body points are
+/// gone. Returns the share of body points removed.
+inline double cut_holes(modeling::Points& pts, const modeling::ScanSimResult& scan,
+                        const modeling::TriMesh& mesh, double fraction, std::uint64_t seed) {
+  if (fraction <= 0) return 0;
+  std::mt19937_64 rng(seed);
+  std::uniform_int_distribution<Eigen::Index> pick(0, mesh.vertices.rows() - 1);
+  const double r2 = 80.0 * 80.0;
+  const double yaw = scan.yaw_deg * M_PI / 180;
+  const Eigen::Matrix3d turn = Eigen::AngleAxisd(yaw, modeling::Vec3::UnitZ()).toRotationMatrix();
+  std::vector<char> gone(static_cast<std::size_t>(pts.rows()), 0);
+  std::size_t removed = 0;
+  const auto target = static_cast<std::size_t>(fraction * double(scan.body_points));
+  for (int guard = 0; removed < target && guard < 10'000; ++guard) {
+    const modeling::Vec3 c = turn * modeling::Vec3(mesh.vertices.row(pick(rng)).transpose()) + scan.offset;
+    for (Eigen::Index i = 0; i < pts.rows(); ++i) {
+      if (gone[std::size_t(i)]) continue;
+      if ((pts.row(i).transpose() - c).squaredNorm() < r2) gone[std::size_t(i)] = 1, ++removed;
+    }
+  }
+  modeling::Points kept(pts.rows() - Eigen::Index(removed), 3);
+  Eigen::Index at = 0;
+  for (Eigen::Index i = 0; i < pts.rows(); ++i)
+    if (!gone[std::size_t(i)]) kept.row(at++) = pts.row(i);
+  pts = std::move(kept);
+  return double(removed) / double(std::max<std::size_t>(1, scan.body_points));
 }
 
 }  // namespace sartor::bench

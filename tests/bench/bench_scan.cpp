@@ -82,6 +82,7 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 using namespace sartor::modeling;
+using sartor::bench::cut_holes;
 
 // ---- options -------------------------------------------------------------------
 
@@ -274,35 +275,6 @@ struct Outcome {
   double holes_cut = 0;       // share of body points cut away
   std::vector<LandmarkReport> landmarks;  // what the cloud detector found
 };
-
-// Removes round patches of the scan (radius 80 mm about random vertices of the
-// body, posed as the scanner posed it) until `fraction` of its body points are
-// gone. Returns the share of body points removed.
-double cut_holes(Points& pts, const ScanSimResult& scan, const TriMesh& mesh, double fraction,
-                 std::uint64_t seed) {
-  if (fraction <= 0) return 0;
-  std::mt19937_64 rng(seed);
-  std::uniform_int_distribution<Eigen::Index> pick(0, mesh.vertices.rows() - 1);
-  const double r2 = 80.0 * 80.0;
-  const double yaw = scan.yaw_deg * M_PI / 180;
-  const Eigen::Matrix3d turn = Eigen::AngleAxisd(yaw, Vec3::UnitZ()).toRotationMatrix();
-  std::vector<char> gone(static_cast<std::size_t>(pts.rows()), 0);
-  std::size_t removed = 0;
-  const auto target = static_cast<std::size_t>(fraction * double(scan.body_points));
-  for (int guard = 0; removed < target && guard < 10'000; ++guard) {
-    const Vec3 c = turn * Vec3(mesh.vertices.row(pick(rng)).transpose()) + scan.offset;
-    for (Eigen::Index i = 0; i < pts.rows(); ++i) {
-      if (gone[std::size_t(i)]) continue;
-      if ((pts.row(i).transpose() - c).squaredNorm() < r2) gone[std::size_t(i)] = 1, ++removed;
-    }
-  }
-  Points kept(pts.rows() - Eigen::Index(removed), 3);
-  Eigen::Index at = 0;
-  for (Eigen::Index i = 0; i < pts.rows(); ++i)
-    if (!gone[std::size_t(i)]) kept.row(at++) = pts.row(i);
-  pts = std::move(kept);
-  return double(removed) / double(std::max<std::size_t>(1, scan.body_points));
-}
 
 // process_scan's message starts with the source; group failures without it.
 std::string reason(const std::string& msg, const std::string& source) {

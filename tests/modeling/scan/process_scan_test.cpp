@@ -376,6 +376,45 @@ TEST(ProcessScan, sides_hidden_under_the_arms_keep_the_bust_breadth) {
   }
 }
 
+// Two scans of bench_scan's hole sweep (`--sweeps all`, 80 mm patches cut
+// about random points of the body) that were refused: a patch by the crotch
+// whose filled contour sagged between the thighs (the crotch found at 31% of
+// stature, below any adult's 38%), and patches over the head ("no head found
+// above the neck"). Each rule now falls back to its default, flagged (§8): the
+// crotch at 48.1% of stature (ANSUR II's mean; this man's is 35 mm lower), the
+// head's girth from synthesis's prior.
+TEST(ProcessScan, a_hole_over_the_crotch_or_the_head_falls_back_to_a_default) {
+  const auto people = bench::draw_people(3, bench::derive(1, 500), "sweep");
+  struct Case {
+    int person;
+    std::uint64_t case_no;  // the sweep's scan counter: yaw, noise, strays and the floor come first
+    double holes;
+    const char* landmark;
+    const char* measurement;
+    double bound;
+  };
+  for (const Case& c : {Case{1, 142, 0.05, "crotch", "crotch_height", 45},
+                        Case{0, 144, 0.10, "brow", "head_girth", 40}}) {
+    SCOPED_TRACE(c.landmark);
+    const Person& p = people[std::size_t(c.person)];
+    const SynthesisResult truth = synthesize_body(p, {.arm_abduction_deg = 30});
+    const TriMesh mesh = build_mesh(truth.model);
+    const std::uint64_t seed = bench::derive(1, 1000 + c.case_no);
+    ScanSimResult scan = simulate_scan(mesh, {}, seed);
+    const double cut = bench::cut_holes(scan.points, scan, mesh, c.holes, bench::derive(seed, 77));
+    EXPECT_GE(cut, c.holes);
+    ScanResult r;
+    ASSERT_NO_THROW(r = process_scan(scan.points, {}, p.id));
+    const auto& t = truth.measured.values;
+    const auto& m = r.measured.values;
+    bool flagged = false;
+    for (const auto& l : r.report.landmarks) flagged |= l.name == c.landmark && l.fell_back;
+    EXPECT_TRUE(flagged) << c.landmark << " not reported as a default";
+    EXPECT_NEAR(m[c.measurement], t[c.measurement], c.bound);
+    EXPECT_NEAR(m["stature"], t["stature"], 8);
+  }
+}
+
 // A woman and a man of the bench's first hundred whose shoulder length,
 // synthesis's prior while the cloud's chord read short, was 15 and 14 mm
 // short: the cloud now measures it over the top profile's middle, and
