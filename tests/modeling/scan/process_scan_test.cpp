@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <initializer_list>
 #include <map>
 #include <random>
 #include <string>
@@ -338,6 +339,15 @@ BenchBody bench_body(std::uint64_t seed, int i) {
   b.r = process_scan(b.scan.points, {}, b.person.id);
   return b;
 }
+// Bodies of the bench's first draw each measure `name` within `bound` mm.
+void expect_bench_bodies_near(std::initializer_list<int> bodies, const std::string& name, double bound) {
+  for (int i : bodies) {
+    SCOPED_TRACE(i);
+    BenchBody b;
+    ASSERT_NO_THROW(b = bench_body(1, i));
+    EXPECT_NEAR(b.r.measured.values[name], b.truth.measured.values[name], bound) << b.person.id;
+  }
+}
 
 // Body 7 of bench_scan --seed 2: his chest under the armpits is hidden at the
 // sides (its slice reads 1099 mm), and his largest girth (1216 mm) is on the
@@ -368,12 +378,7 @@ TEST(ProcessScan, a_chest_hidden_at_the_sides_is_found_in_front) {
 // and +23 mm. The unseen sectors now come from the fitted section's own shape
 // (+0.1 and +2.0 mm).
 TEST(ProcessScan, sides_hidden_under_the_arms_keep_the_bust_breadth) {
-  for (int i : {31, 57}) {
-    SCOPED_TRACE(i);
-    BenchBody b;
-    ASSERT_NO_THROW(b = bench_body(1, i));
-    EXPECT_NEAR(b.r.measured.values["bust_breadth"], b.truth.measured.values["bust_breadth"], 6) << b.person.id;
-  }
+  expect_bench_bodies_near({31, 57}, "bust_breadth", 6);
 }
 
 // Two scans of bench_scan's hole sweep (`--sweeps all`, 80 mm patches cut
@@ -420,12 +425,7 @@ TEST(ProcessScan, a_hole_over_the_crotch_or_the_head_falls_back_to_a_default) {
 // short: the cloud now measures it over the top profile's middle, and
 // synthesis takes it (-2.7 and +0.4 mm).
 TEST(ProcessScan, shoulder_length_is_measured_over_the_shoulder) {
-  for (int i : {14, 33}) {
-    SCOPED_TRACE(i);
-    BenchBody b;
-    ASSERT_NO_THROW(b = bench_body(1, i));
-    EXPECT_NEAR(b.r.measured.values["shoulder_length"], b.truth.measured.values["shoulder_length"], 6) << b.person.id;
-  }
+  expect_bench_bodies_near({14, 33}, "shoulder_length", 6);
 }
 
 // A woman of the bench's first hundred whose belly levels off 3 mm over the
