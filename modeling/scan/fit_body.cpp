@@ -1337,15 +1337,19 @@ void Detector::run() {
     std::vector<Vec3> top_path[2];  // the profile from the neck to the acromion
     for (int s = 0; s < 2; ++s) {
       const double sy = s == 0 ? 1 : -1;
-      // The profile in the coronal band through the arm's axis: further back the
-      // trapezius rises above the shoulder line and hides the break. Each column's
-      // top is its third-highest point (range noise lifts the very highest).
+      // The profile in the coronal band through the arm's axis, 12 mm either
+      // side: further back the trapezius rises above the shoulder line and hides
+      // the break. A band of 25 mm either side took its top from the shoulder's
+      // crown in front of or behind the axis (acromion +2.1 mm on the bench's
+      // 100 bodies, one man +15 with his shoulder breadth -59; now -0.2, and
+      // +5 at most). Each column's top is its third-highest point (range noise
+      // lifts the very highest).
       const double x_arm = arm[s].p.x();
       std::vector<double> yy, tz;
       for (double y = neck_half + 10; y < neck_half + 0.17 * H; y += 3) {
         double t3[3] = {-1e18, -1e18, -1e18};
         C.for_z(z_ax, 0.9 * H, [&](int i) {
-          if (std::abs(sy * P(i, 1) - y) >= 1.5 || std::abs(P(i, 0) - x_arm) > 25) return;
+          if (std::abs(sy * P(i, 1) - y) >= 1.5 || std::abs(P(i, 0) - x_arm) > 12) return;
           const double z = P(i, 2);
           if (z > t3[0]) t3[2] = t3[1], t3[1] = t3[0], t3[0] = z;
           else if (z > t3[1]) t3[2] = t3[1], t3[1] = z;

@@ -420,6 +420,15 @@ TEST(ProcessScan, a_hole_over_the_crotch_or_the_head_falls_back_to_a_default) {
   }
 }
 
+// A man and a woman of the bench's first hundred whose shoulder's top profile,
+// taken over a band 25 mm either side of the arm's axis, rode the shoulder's
+// crown in front of it: acromion +15.2 and +10.7 mm, shoulder breadth -59 and
+// -17. With the band 12 mm either side: -0.5 and +4.1, +4.3 and -1.8.
+TEST(ProcessScan, acromion_is_taken_on_the_arms_axis) {
+  expect_bench_bodies_near({85, 6}, "acromion_height", 6);
+  expect_bench_bodies_near({85, 6}, "shoulder_breadth", 8);
+}
+
 // A woman and a man of the bench's first hundred whose shoulder length,
 // synthesis's prior while the cloud's chord read short, was 15 and 14 mm
 // short: the cloud now measures it over the top profile's middle, and
