@@ -1334,7 +1334,8 @@ void Detector::run() {
   // the shoulder line meets the arm: the acromion.
   Vec3 acro[2];
   {
-    std::vector<Vec3> top_path[2];  // the profile from the neck to the acromion
+    // The shoulder's top half-way from the side neck point to the acromion.
+    std::optional<Vec3> shoulder_top[2];
     for (int s = 0; s < 2; ++s) {
       const double sy = s == 0 ? 1 : -1;
       // The profile in the coronal band through the arm's axis, 12 mm either
@@ -1418,14 +1419,18 @@ void Detector::run() {
       }
       const bool fb = k < 0;
       acro[s] = fb ? Vec3(0, sy * 0.115 * H, 0.815 * H) : Vec3(x_arm, sy * yy[k], tz[k]);
-      // The profile inside the acromion, its range noise smoothed by a running
-      // median of five columns, every third column (9 mm): the tape's path
-      // over the top of the shoulder.
-      for (int i = 2; i + 2 <= k; i += 3) {
+      // Of every third column inside the acromion (9 mm apart), the one
+      // nearest half-way out, its range noise smoothed by a running median of
+      // five columns: where the tape passes over the top of the shoulder.
+      int half = -1;
+      const double ym = 0.5 * (neck_half + (fb ? 0.0 : yy[std::size_t(k)]));
+      for (int i = 2; i + 2 <= k; i += 3)
+        if (half < 0 || std::abs(yy[std::size_t(i)] - ym) < std::abs(yy[std::size_t(half)] - ym)) half = i;
+      if (half >= 0) {
         double w[5];
-        for (int j = 0; j < 5; ++j) w[j] = tz[std::size_t(i - 2 + j)];
+        for (int j = 0; j < 5; ++j) w[j] = tz[std::size_t(half - 2 + j)];
         std::nth_element(w, w + 2, w + 5);
-        top_path[s].emplace_back(x_arm, sy * yy[std::size_t(i)], w[2]);
+        shoulder_top[s] = Vec3(x_arm, sy * yy[std::size_t(half)], w[2]);
       }
       landmark(s == 0 ? "acromion_left" : "acromion_right", acro[s].z(), fb,
                fb ? "§8 default: 81.5% of stature" : "knot of a two-line fit to the shoulder's top profile");
@@ -1456,11 +1461,8 @@ void Detector::run() {
     double sl = 0;
     for (int s = 0; s < 2; ++s) {
       const Vec3 side_neck(nb_c.x(), (s == 0 ? 1 : -1) * neck_half, nb_c.z());
-      const double ym = 0.5 * (neck_half + std::abs(acro[s].y()));
-      const Vec3* mid = nullptr;
-      for (const Vec3& q : top_path[s])
-        if (!mid || std::abs(std::abs(q.y()) - ym) < std::abs(std::abs(mid->y()) - ym)) mid = &q;
-      sl += mid ? (*mid - side_neck).norm() + (acro[s] - *mid).norm() : (acro[s] - side_neck).norm();
+      const auto& q = shoulder_top[s];
+      sl += q ? (*q - side_neck).norm() + (acro[s] - *q).norm() : (acro[s] - side_neck).norm();
     }
     V["shoulder_length"] = sl / 2;
   }

@@ -11,6 +11,7 @@
 #include <map>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "modeling/body/build_mesh.h"
@@ -339,13 +340,16 @@ BenchBody bench_body(std::uint64_t seed, int i) {
   b.r = process_scan(b.scan.points, {}, b.person.id);
   return b;
 }
-// Bodies of the bench's first draw each measure `name` within `bound` mm.
-void expect_bench_bodies_near(std::initializer_list<int> bodies, const std::string& name, double bound) {
+// Bodies of the bench's first draw each measure every named measurement
+// within its bound (mm); each body is scanned and measured once.
+void expect_bench_bodies_near(std::initializer_list<int> bodies,
+                              std::initializer_list<std::pair<const char*, double>> bounds) {
   for (int i : bodies) {
     SCOPED_TRACE(i);
     BenchBody b;
     ASSERT_NO_THROW(b = bench_body(1, i));
-    EXPECT_NEAR(b.r.measured.values[name], b.truth.measured.values[name], bound) << b.person.id;
+    for (const auto& [name, bound] : bounds)
+      EXPECT_NEAR(b.r.measured.values[name], b.truth.measured.values[name], bound) << b.person.id << " " << name;
   }
 }
 
@@ -378,7 +382,7 @@ TEST(ProcessScan, a_chest_hidden_at_the_sides_is_found_in_front) {
 // and +23 mm. The unseen sectors now come from the fitted section's own shape
 // (+0.1 and +2.0 mm).
 TEST(ProcessScan, sides_hidden_under_the_arms_keep_the_bust_breadth) {
-  expect_bench_bodies_near({31, 57}, "bust_breadth", 6);
+  expect_bench_bodies_near({31, 57}, {{"bust_breadth", 6}});
 }
 
 // Two scans of bench_scan's hole sweep (`--sweeps all`, 80 mm patches cut
@@ -425,8 +429,7 @@ TEST(ProcessScan, a_hole_over_the_crotch_or_the_head_falls_back_to_a_default) {
 // crown in front of it: acromion +15.2 and +10.7 mm, shoulder breadth -59 and
 // -17. With the band 12 mm either side: -0.5 and +4.1, +4.3 and -1.8.
 TEST(ProcessScan, acromion_is_taken_on_the_arms_axis) {
-  expect_bench_bodies_near({85, 6}, "acromion_height", 6);
-  expect_bench_bodies_near({85, 6}, "shoulder_breadth", 8);
+  expect_bench_bodies_near({85, 6}, {{"acromion_height", 6}, {"shoulder_breadth", 8}});
 }
 
 // A woman and a man of the bench's first hundred whose shoulder length,
@@ -434,7 +437,7 @@ TEST(ProcessScan, acromion_is_taken_on_the_arms_axis) {
 // short: the cloud now measures it over the top profile's middle, and
 // synthesis takes it (-2.7 and +0.4 mm).
 TEST(ProcessScan, shoulder_length_is_measured_over_the_shoulder) {
-  expect_bench_bodies_near({14, 33}, "shoulder_length", 6);
+  expect_bench_bodies_near({14, 33}, {{"shoulder_length", 6}});
 }
 
 // A woman of the bench's first hundred whose belly levels off 3 mm over the
@@ -461,15 +464,7 @@ TEST(ProcessScan, navel_on_a_belly_that_levels_off_is_its_apex) {
 // ramp (20 mm low). Both a few millimetres off now; the neck base's plane,
 // through the cervicale, no longer cuts the trapezius.
 TEST(ProcessScan, cervicale_on_a_leaning_neck_is_not_the_foot_of_the_step) {
-  for (int i : {25, 63}) {
-    SCOPED_TRACE(i);
-    BenchBody b;
-    ASSERT_NO_THROW(b = bench_body(1, i));
-    const auto& t = b.truth.measured.values;
-    const auto& m = b.r.measured.values;
-    EXPECT_NEAR(m["cervicale_height"], t["cervicale_height"], 10);
-    EXPECT_NEAR(m["neck_base_girth"], t["neck_base_girth"], 25);
-  }
+  expect_bench_bodies_near({25, 63}, {{"cervicale_height", 10}, {"neck_base_girth", 25}});
 }
 
 // The heaviest man of 200 with his arms out: his round shoulder runs on into
