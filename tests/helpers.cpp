@@ -5,8 +5,10 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <map>
+#include <mutex>
 #include <random>
 #include <sstream>
 #include <fcntl.h>
@@ -14,6 +16,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 #include <utility>
+#include <vector>
 
 namespace sartor::test {
 
@@ -25,6 +28,29 @@ std::optional<std::filesystem::path> shared_data() {
 
 std::string sartor_binary() { return SARTOR_BINARY; }
 
+namespace {
+
+std::mutex scratch_mutex;
+std::vector<std::filesystem::path> scratch_dirs;  // every folder scratch_dir() made
+
+// At the end of a test program in which every test passed, its scratch folders
+// go; a run with a failure keeps them, to look at what it wrote (so does any run
+// with SARTOR_KEEP_SCRATCH set). A suite may share one folder among its tests,
+// so nothing goes earlier.
+class ScratchCleaner : public ::testing::EmptyTestEventListener {
+  void OnTestProgramEnd(const ::testing::UnitTest& unit) override {
+    if (!unit.Passed() || std::getenv("SARTOR_KEEP_SCRATCH")) return;
+    const std::lock_guard lock(scratch_mutex);
+    for (const auto& dir : scratch_dirs) {
+      std::error_code ec;
+      std::filesystem::remove_all(dir, ec);
+    }
+    scratch_dirs.clear();
+  }
+};
+
+}  // namespace
+
 std::filesystem::path scratch_dir() {
   static std::atomic<int> counter{0};
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
@@ -34,6 +60,13 @@ std::filesystem::path scratch_dir() {
               std::to_string(counter++) + "-" + name);
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
+  static const bool registered = [] {
+    ::testing::UnitTest::GetInstance()->listeners().Append(new ScratchCleaner);  // gtest owns it
+    return true;
+  }();
+  (void)registered;
+  const std::lock_guard lock(scratch_mutex);
+  scratch_dirs.push_back(dir);
   return dir;
 }
 

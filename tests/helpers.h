@@ -22,7 +22,9 @@ std::optional<std::filesystem::path> shared_data();
 /// The built sartor executable.
 std::string sartor_binary();
 
-/// A fresh empty folder under the system temp dir, unique per test.
+/// A fresh empty folder under the system temp dir, unique per call. The test
+/// program removes its folders at its end when every test passed; after a failure,
+/// or with SARTOR_KEEP_SCRATCH set in the environment, they stay.
 std::filesystem::path scratch_dir();
 
 /// Run a shell command; returns its exit code and fills `out` with stdout
