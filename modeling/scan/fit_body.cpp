@@ -598,6 +598,64 @@ double v_knot(const std::vector<double>& z, const std::vector<double>& g) {
   return at;
 }
 
+// The crown of a scan that lost the top of its head (the top cameras miss it on
+// a tall person, and a hole there is common). The highest points are then the
+// rim of the hole, a level ring about the head's axis, where an intact crown has
+// its highest points near the axis. The head's 55 mm below the rim are fitted
+// with an ellipsoid of vertical axis (algebraically, by least squares), whose
+// apex is the crown. The band's depth trades two kinds of head: MakeHuman's,
+// whose top is flatter than an ellipsoid through their sides, read high (the
+// four scans with their top 35 mm cut: +10 to +17 mm with this band, +9 to +20
+// with 70 mm, +6 to +13 with 40), synthesis's, whose cap is a low cone, low
+// (-7 to -11 mm on four bench bodies; -11 to -15 with 40 mm).
+struct CrownHole {
+  bool found = false;  // the highest points are a rim
+  double apex = kNaN;  // the fitted crown, NaN when the fit is no cap over the rim
+};
+
+CrownHole crown_hole(const Cloud& C) {
+  constexpr double kBand = 55;
+  CrownHole out;
+  std::vector<Vec3> head;
+  C.for_z(C.top() - kBand, C.top(), [&](int i) { head.push_back(C.at(i)); });
+  if (head.size() < 200) return out;
+  Vec2 m = Vec2::Zero();
+  for (const auto& p : head) m += p.head<2>();
+  m /= double(head.size());
+  std::vector<double> radius, rim;
+  for (const auto& p : head) {
+    radius.push_back((p.head<2>() - m).norm());
+    if (p.z() > C.top() - 8) rim.push_back(radius.back());
+  }
+  if (rim.size() < 12) return out;
+  std::nth_element(radius.begin(), radius.begin() + radius.size() / 2, radius.end());
+  // An intact crown has its highest points within 0.4 of the band's median
+  // radius of its axis.
+  if (*std::min_element(rim.begin(), rim.end()) < 0.4 * radius[radius.size() / 2]) return out;
+  out.found = true;
+  // x^2 = a y^2 + b z^2 + c x + d y + e z + f about the band's centre and top.
+  const double z_ref = C.top();
+  Eigen::MatrixXd M(Eigen::Index(head.size()), 6);
+  Eigen::VectorXd rhs(Eigen::Index(head.size()));
+  for (std::size_t i = 0; i < head.size(); ++i) {
+    const double x = head[i].x() - m.x(), y = head[i].y() - m.y(), z = head[i].z() - z_ref;
+    M.row(Eigen::Index(i)) << y * y, z * z, x, y, z, 1;
+    rhs[Eigen::Index(i)] = x * x;
+  }
+  const Eigen::VectorXd k = M.colPivHouseholderQr().solve(rhs);
+  // That is (x - x0)^2 + B (y - y0)^2 + Cz (z - z0)^2 = R.
+  const double B = -k[0], Cz = -k[1];
+  if (!(B > 0.3 && B < 3 && Cz > 0.1 && Cz < 10)) return out;
+  const double x0 = k[2] / 2, y0 = k[3] / (2 * B), z0 = k[4] / (2 * Cz);
+  const double R = x0 * x0 + B * y0 * y0 + Cz * z0 * z0 + k[5];
+  if (!(R > 0) || std::hypot(x0, y0) > 40) return out;
+  const double apex = z_ref + z0 + std::sqrt(R / Cz);
+  // A cap over the rim at most 80 mm high: a head is 230-270 mm from chin to
+  // crown, and a scan that lost more of it than that is not bridged.
+  if (apex > C.top() && apex < C.top() + 80) out.apex = apex;
+  return out;
+}
+
 void Detector::run() {
   const Points& P = C.points();
   auto& V = out.values;
@@ -639,8 +697,15 @@ void Detector::run() {
                        [](const Vec3& a, const Vec3& b) { return a.z() > b.z(); });
       H = std::max(H, top[2].z());
     }
+    const CrownHole hole = crown_hole(C);
+    if (std::isfinite(hole.apex)) H = std::max(H, hole.apex);
     V["stature"] = H;
-    landmark("vertex", H, false, "apex of the crown's fitted quadric");
+    landmark("vertex", H, hole.found,
+             !hole.found                ? "apex of the crown's fitted quadric"
+             : std::isfinite(hole.apex) ? "a hole over the crown: the higher of the crown's quadric and an "
+                                          "ellipsoid fitted to the head below the hole"
+                                        : "a hole over the crown that the head below it does not bridge: "
+                                          "the rim's height, short");
   }
 
   // Crotch (§5.1): where the two leg loops join the torso: the lowest point of
@@ -727,13 +792,34 @@ void Detector::run() {
     // takes the default proportion (§8): 48.1% of stature, ANSUR II's mean
     // (women 48.0%, men 48.2%, sd 1.5%).
     const bool fb = lowest < kMinCrotchShare * H;
+    // Under a crotch the thighs' inner sides stand close to both the
+    // mid-sagittal and the frontal plane: an intact scan has hundreds of points
+    // within 40 mm of both in the 35 mm under it (283-413 on six bench bodies).
+    // None means the crotch found is unconfirmed, and may lie lower:
+    // - a hole over the crotch itself (a patch of 90 mm or more about it), where
+    //   the crotch is found at the walls' feet or the hole's rim: within 3 mm on
+    //   four of six bench bodies holed by a sphere of 90 mm, 36 and 41 mm high
+    //   on two, 9-82 mm high with 120 mm;
+    // - a crease found above the crotch on an intact scan: three of the bench's
+    //   second hundred bodies, 28-37 mm high (none of the first hundred).
+    // It is flagged; the level stays (the thighs' highest inner points, where
+    // there are any, lie 12-20 mm under the truth on those three and are a
+    // hole's foot on the others).
+    int under = 0;
+    C.for_z(lowest - 40, lowest - 5, [&](int i) {
+      const double y = std::abs(P(i, 1));
+      if (std::abs(P(i, 0) - x_pelvis) <= 40 && y >= 3 && y <= 40) ++under;
+    });
+    const bool holed = !fb && under == 0;
     zc = fb ? kDefaultCrotchShare * H : lowest;
     V["crotch_height"] = zc;
-    landmark("crotch", zc, fb,
-             fb ? fmt::format("§8 default: 48.1% of stature (the section's lowest point, {:.0f} mm, is {:.0f}% of it, "
-                              "below any adult's 38%: a hole over the crotch?)",
-                              lowest, 100 * lowest / H)
-                : "§5.1: lowest point of the mid-sagittal trunk section, where the leg loops join");
+    landmark("crotch", zc, fb || holed,
+             fb      ? fmt::format("§8 default: 48.1% of stature (the section's lowest point, {:.0f} mm, is {:.0f}% of it, "
+                                   "below any adult's 38%: a hole over the crotch?)",
+                                   lowest, 100 * lowest / H)
+             : holed ? "§5.1, unconfirmed: no point of the thighs' inner sides in the 35 mm under it (a hole, or a "
+                       "crease found too high); it may lie lower"
+                     : "§5.1: lowest point of the mid-sagittal trunk section, where the leg loops join");
   }
 
   // Arms: parts of horizontal slices beside the torso, between the crotch and

@@ -424,6 +424,120 @@ TEST(ProcessScan, a_hole_over_the_crotch_or_the_head_falls_back_to_a_default) {
   }
 }
 
+// The rows of `p` that `keep(row)` accepts.
+template <typename Pred>
+Points keep_points(const Points& p, Pred keep) {
+  std::vector<int> rows;
+  for (int i = 0; i < p.rows(); ++i)
+    if (keep(Vec3(p.row(i).transpose()))) rows.push_back(i);
+  Points out(int(rows.size()), 3);
+  for (int i = 0; i < int(rows.size()); ++i) out.row(i) = p.row(rows[i]);
+  return out;
+}
+
+// The mean horizontal position of the points of `p` with z in (z0, z1].
+Vec2 mean_xy(const Points& p, double z0, double z1) {
+  Vec2 m = Vec2::Zero();
+  int n = 0;
+  for (int i = 0; i < p.rows(); ++i)
+    if (p(i, 2) > z0 && p(i, 2) <= z1) m += Vec2(p(i, 0), p(i, 1)), ++n;
+  return m / std::max(n, 1);
+}
+
+const LandmarkReport* find_landmark(const ScanResult& r, const std::string& name) {
+  for (const auto& l : r.report.landmarks)
+    if (l.name == name) return &l;
+  return nullptr;
+}
+
+// The thighs' inner sides stand under an intact crotch. Where the 35 mm under
+// the crotch found hold none of their points, the crotch is flagged as
+// unconfirmed: over a hole of 120 mm about this man's crotch it was found 82 mm
+// high with no flag, and on the bench's second draw three intact bodies read
+// 28-37 mm high (this woman +36.8) with none. An intact, well-found crotch is
+// not flagged.
+TEST(ProcessScan, a_crotch_with_no_thigh_under_it_is_flagged) {
+  auto flagged = [](const ScanResult& r) {
+    const LandmarkReport* c = find_landmark(r, "crotch");
+    return c != nullptr && c->fell_back && c->rule.find("unconfirmed") != std::string::npos;
+  };
+  {
+    const Person p = bench::draw_people(2, 1, "bench")[1];
+    const SynthesisResult truth = synthesize_body(p, {.arm_abduction_deg = 30});
+    const ScanSimResult scan = simulate_scan(build_mesh(truth.model), {}, 5);
+    const double zc = truth.measured.values["crotch_height"];
+    const Vec2 centre = mean_xy(scan.points, zc - 30, zc + 30);
+    const Vec3 hole(centre.x(), centre.y(), zc);
+    const Points holed = keep_points(scan.points, [&](const Vec3& q) { return (q - hole).norm() >= 120; });
+    ScanResult r;
+    ASSERT_NO_THROW(r = process_scan(holed, {}, "holed.ply"));
+    EXPECT_TRUE(flagged(r)) << "a hole over the crotch";
+  }
+  BenchBody high, good;
+  ASSERT_NO_THROW(high = bench_body(2, 74));
+  EXPECT_GT(high.r.measured.values["crotch_height"] - high.truth.measured.values["crotch_height"], 20);
+  EXPECT_TRUE(flagged(high.r)) << "a crotch found high on an intact scan";
+  ASSERT_NO_THROW(good = bench_body(1, 0));
+  EXPECT_NEAR(good.r.measured.values["crotch_height"], good.truth.measured.values["crotch_height"], 6);
+  EXPECT_FALSE(flagged(good.r));
+}
+
+// A scan without the top of its head, as the top cameras leave a tall person's:
+// every point higher than `depth` under `top` within 100 mm of the head's axis
+// (the mean of the points in the 120 mm under `top`) goes. `p` is up-right, mm.
+Points cut_crown(const Points& p, double top, double depth) {
+  const Vec2 axis = mean_xy(p, top - 120, top + 5);
+  return keep_points(p, [&](const Vec3& q) { return q.z() <= top - depth || (q.head<2>() - axis).norm() >= 100; });
+}
+
+// The crown's quadric, fitted to the top 35 mm of what the scanner saw, read the
+// rim of a hole over the whole crown as the vertex: with the top 35 mm of the
+// head gone these two read stature -36.0 and -37.2 mm, with 60 mm gone -60.9
+// and -61.9 (and the head girth -19 and -30). The rim is now told from a crown
+// (its highest points lie far from the head's axis), the head below it is
+// fitted with an ellipsoid whose apex is the crown, and the vertex is flagged:
+// -11.5 and -11.6, then -0.0 and -3.6 (head girth within 0.8).
+TEST(ProcessScan, a_hole_over_the_crown_is_bridged_and_flagged) {
+  for (const Sex sex : {Sex::female, Sex::male}) {
+    const Case c = make_case(sex, 0);
+    auto t = c.truth.measured.values;
+    for (const double depth : {35.0, 60.0}) {
+      SCOPED_TRACE(fmt::format("{} {} mm", sex == Sex::female ? "woman" : "man", depth));
+      const ScanResult r = process_scan(cut_crown(c.scan.points, t["stature"], depth), {}, "crown.ply");
+      EXPECT_NEAR(r.measured.values["stature"], t["stature"], 15);
+      EXPECT_NEAR(r.measured.values["head_girth"], t["head_girth"], 6);
+      const LandmarkReport* v = find_landmark(r, "vertex");
+      ASSERT_NE(v, nullptr);
+      EXPECT_TRUE(v->fell_back) << v->rule;
+      EXPECT_NE(v->rule.find("ellipsoid"), std::string::npos) << v->rule;
+    }
+  }
+}
+
+// The same on two MakeHuman scans (realistic heads, another scanner), whose top
+// is flatter than the ellipsoid through their sides: with the top 35 mm of the
+// head gone, stature +14.1 and +10.5 mm (it was -38.6 and -40.4). Intact, the
+// vertex is not flagged.
+TEST(ProcessScan, makehuman_scan_without_its_crown) {
+  SARTOR_REQUIRE_SHARED_DATA(data);
+  for (const char* name : {"mh_dev01_male", "mh_dev02_female"}) {
+    SCOPED_TRACE(name);
+    const auto base = data / "makehuman" / name;
+    const Points raw = read_scan(base.string() + ".scan.ply").points;
+    nlohmann::json j;
+    std::ifstream(base.string() + ".json") >> j;
+    const double stature = j["truth_mm"]["stature"].get<double>();
+    const ScanResult intact = process_scan(raw, {}, name);
+    ASSERT_NE(find_landmark(intact, "vertex"), nullptr);
+    EXPECT_FALSE(find_landmark(intact, "vertex")->fell_back);
+    const Points body = filter_noise(normalize_frame(raw, {}).points, {}).points;
+    const ScanResult r = process_scan(cut_crown(body, body.col(2).maxCoeff(), 35), {}, name);
+    EXPECT_NEAR(r.measured.values["stature"], stature, 20);
+    ASSERT_NE(find_landmark(r, "vertex"), nullptr);
+    EXPECT_TRUE(find_landmark(r, "vertex")->fell_back);
+  }
+}
+
 // A man and a woman of the bench's first hundred whose shoulder's top profile,
 // taken over a band 25 mm either side of the arm's axis, rode the shoulder's
 // crown in front of it: acromion +15.2 and +10.7 mm, shoulder breadth -59 and
@@ -538,13 +652,8 @@ TEST(ProcessScan, two_people_are_refused) {
 
 TEST(ProcessScan, body_cut_off_above_the_knees_is_refused) {
   const Case c = make_case(Sex::male, 0);
-  const Points& p = c.scan.points;
-  std::vector<int> keep;
-  const double zmin = p.col(2).minCoeff();
-  for (int i = 0; i < p.rows(); ++i)
-    if (p(i, 2) > zmin + 550) keep.push_back(i);
-  Points cut(int(keep.size()), 3);
-  for (int i = 0; i < int(keep.size()); ++i) cut.row(i) = p.row(keep[i]);
+  const double zmin = c.scan.points.col(2).minCoeff();
+  const Points cut = keep_points(c.scan.points, [&](const Vec3& q) { return q.z() > zmin + 550; });
   try {
     process_scan(cut, {}, "cut.ply");
     FAIL() << "a scan cut off at the thighs was accepted";
