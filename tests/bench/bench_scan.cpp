@@ -2,8 +2,8 @@
 //
 //   (a) accuracy on synthetic people: N bodies drawn from the ANSUR II summary
 //       (women and men alternating), synthesised, scanned with the simulated
-//       scanner's defaults (~400,000 points, random yaw and offset) and run
-//       through process_scan; per catalogue measurement the mean error, MAE and
+//       scanner's defaults (~400,000 points, or --points, random yaw and
+//       offset) and run through process_scan; per catalogue measurement the mean error, MAE and
 //       the 95% confidence interval of the mean error against the synthesis truth
 //       (measure() of the synthesised model). ISO 20685-1 asks that the interval
 //       lie inside the measurement's allowance; the table says which do.
@@ -18,14 +18,15 @@
 //   (d) robustness sweeps (--sweeps): yaw 0-350 in 10 degree steps, arm
 //       abduction 15-50 degrees, statures 1.45-2.05 m, slimmest to heaviest people
 //       of the population, range noise 0-2 mm, stray points up to 1%, holes up to
-//       10% of the surface (and a floor patch); per condition the failures and
-//       the worst errors.
+//       10% of the surface (and a floor patch), scans of 400,000 down to 25,000
+//       points (the floor is 20,000 after filtering); per condition the
+//       failures and the worst errors.
 //
 // While process_scan cannot finish, every run counts as a failure and the bench
 // prints why; the timing then is the time to that failure, marked as such.
 //
-//   build/tests/bench_scan [--bodies 100] [--seed 1] [--jobs 1] [--out out/bench_scan]
-//                          [--sweeps all|yaw,abduction,stature,build,noise,strays,holes]
+//   build/tests/bench_scan [--bodies 100] [--seed 1] [--points 400000] [--jobs 1] [--out out/bench_scan]
+//                          [--sweeps all|yaw,abduction,stature,build,noise,strays,holes,density]
 //                          [--sweep-bodies 3] [--timing-scans 3] [--timing-runs 5] [--open3d]
 //                          [--open3d-runs 3] [--python /usr/bin/python3]
 //                          [--skip-accuracy] [--skip-makehuman] [--skip-timing]
@@ -93,6 +94,7 @@ struct Args {
   fs::path out = "out/bench_scan";
   std::set<std::string> sweeps;  // (d) conditions to run
   int sweep_bodies = 3;          // people per sweep condition
+  std::size_t points = ScanSimOptions{}.target_points;  // (a) points per scan
   int timing_runs = 5;           // (c) timed runs of each scan after a warm-up
   int timing_scans = 3;          // (c) 400,000-point scans (women and men alternating)
   bool open3d = false;           // (c) run the Open3D baseline
@@ -103,7 +105,7 @@ struct Args {
   std::vector<std::string> per_body;  // (a) measurements listed body by body
 };
 
-const std::vector<std::string> kSweeps{"yaw", "abduction", "stature", "build", "noise", "strays", "holes"};
+const std::vector<std::string> kSweeps{"yaw", "abduction", "stature", "build", "noise", "strays", "holes", "density"};
 
 [[noreturn]] void usage(const std::string& why) {
   std::fprintf(stderr, "bench_scan: %s\n(see the comment at the top of tests/bench/bench_scan.cpp)\n",
@@ -121,6 +123,7 @@ Args parse_args(int argc, char** argv) {
     };
     if (k == "--bodies") a.bodies = std::stoi(value());
     else if (k == "--seed") a.seed = std::stoull(value());
+    else if (k == "--points") a.points = std::max<std::size_t>(1, std::stoull(value()));
     else if (k == "--jobs") a.jobs = static_cast<unsigned>(std::max(1, std::stoi(value())));
     else if (k == "--out") a.out = value();
     else if (k == "--sweep-bodies") a.sweep_bodies = std::max(1, std::stoi(value()));
@@ -416,7 +419,11 @@ void print_per_body(const Args& args, const std::vector<Person>& people, const s
 
 json accuracy(const Args& args) {
   const Catalogue& cat = builtin_catalogue();
-  fmt::print("\n== (a) accuracy: {} synthetic bodies, scanner defaults (~400,000 points) ==\n", args.bodies);
+  if (args.points == ScanSimOptions{}.target_points)
+    fmt::print("\n== (a) accuracy: {} synthetic bodies, scanner defaults (~400,000 points) ==\n", args.bodies);
+  else
+    fmt::print("\n== (a) accuracy: {} synthetic bodies, scans of ~{} points ==\n", args.bodies,
+               fmt::group_digits(args.points));
   const auto t0 = std::chrono::steady_clock::now();
   const std::vector<Person> people = draw_people(args.bodies, args.seed, "bench");
   std::vector<Outcome> outs(people.size());
@@ -424,7 +431,8 @@ json accuracy(const Args& args) {
   parallel_for(people.size(), args.jobs, "accuracy", [&](std::size_t i) {
     const Body body = make_body(people[i], sartor::bench::accuracy_abduction(args.seed, int(i)));
     truths[i] = body.truth;
-    outs[i] = run_case({.condition = "default", .body = &body, .scan = {}, .scan_seed = sartor::bench::accuracy_scan_seed(args.seed, int(i))});
+    outs[i] = run_case({.condition = "default", .body = &body, .scan = {.target_points = args.points},
+                        .scan_seed = sartor::bench::accuracy_scan_seed(args.seed, int(i))});
   });
   int ok = 0;
   for (const Outcome& o : outs) ok += o.ok;
@@ -824,6 +832,10 @@ void sweeps(const Args& args, json& doc) {
         }
       }
   }
+  // Last, so the other conditions keep the scan seeds they had before it.
+  if (args.sweeps.count("density"))
+    for (std::size_t n : {400'000, 200'000, 100'000, 60'000, 40'000, 25'000})
+      with_base("density", fmt::format("{}k points", n / 1000), {.target_points = n});
 
   const auto t0 = std::chrono::steady_clock::now();
   parallel_for(to_make.size(), args.jobs, "sweep bodies", [&](std::size_t i) {
