@@ -33,10 +33,23 @@ constexpr double kDefaultCrotchShare = 0.481;
 // order makes that pass a sequential read (through the index into the
 // caller's matrix it was a random one: a fifth of process_scan's time went to
 // slab()).
+//
+// A sparse scan (fewer than kDenseScanPoints: a scanner of lower resolution,
+// or a decimated file) spaces its points further apart, by `sparsity()` times
+// those of a dense one. Every rule was tuned on dense scans (our scanner's
+// 400,000 points, the MakeHuman scans' 380,000): on a sparse one its slabs
+// thicken and its gap widths grow by that factor, its point counts shrink by it
+// (a slab thickened by the factor holds 1 / factor of the points), and the grid
+// of a slice's connected parts coarsens by its square root (by the whole
+// factor, an arm joined the torso far under the armpit: axillae 45 and 60 mm
+// low at 40,000 points, against 23 and 19). So a 25,000-point scan still has
+// contours to fit; on a dense scan the factor is 1 and nothing changes.
+
 class Cloud {
  public:
   explicit Cloud(const Points& p) : P_(p) {
     const int n = int(p.rows());
+    sparsity_ = std::max(1.0, std::sqrt(double(kDenseScanPoints) / std::max(1.0, double(n))));
     top_ = p.col(2).maxCoeff();
     const int nb = int(std::ceil(std::max(top_, 1.0))) + 2;
     start_.assign(nb + 1, 0);
@@ -50,6 +63,16 @@ class Cloud {
   }
   const Points& points() const { return P_; }
   double top() const { return top_; }
+  /// How many times further apart the points are than on a dense scan (>= 1).
+  double sparsity() const { return sparsity_; }
+  /// How much coarser the grid of a slab's connected parts is.
+  double cell_scale() const { return std::sqrt(sparsity_); }
+  /// A point count that a slab of a dense scan must reach, for this one.
+  int fewest(int dense) const { return std::max(3, int(std::lround(dense / sparsity_))); }
+  /// ... and one for a band of fixed thickness (its count falls with the area density).
+  int fewest_in_band(int dense) const {
+    return std::max(3, int(std::lround(dense / (sparsity_ * sparsity_))));
+  }
   /// Calls f(index) for every point with z in [z0, z1].
   template <class F>
   void for_z(double z0, double z1, F&& f) const {
@@ -71,7 +94,7 @@ class Cloud {
     return std::clamp(int(std::floor(z)), 0, int(start_.size()) - 2);
   }
   const Points& P_;
-  double top_ = 0;
+  double top_ = 0, sparsity_ = 1;
   std::vector<int> start_, order_;
   std::vector<Vec3> sorted_;  // the points in bucket order
 };
@@ -101,8 +124,10 @@ Plane plane_with(const Vec3& c, const Vec3& n, const Vec3& u_hint) {
 using Slab = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
 
 // The points within `half` of the plane and `rmax` of its centre that pass `keep`.
+// `half` is for a dense scan; a sparse one's slab is thicker by its sparsity.
 Slab slab(const Cloud& cloud, const Plane& pl, double half, double rmax,
              const std::function<bool(const Vec3&)>& keep = {}) {
+  half *= cloud.sparsity();
   const double nz = std::min(1.0, std::abs(pl.n.z()));
   const double zr = rmax * std::sqrt(std::max(0.0, 1 - nz * nz)) + half / std::max(nz, 0.05);
   std::vector<Vec3> out;
@@ -378,15 +403,16 @@ Slab rows_of(const Slab& q, const std::vector<int>& rows) {
   return out;
 }
 
-// The connected part (6 mm grid, 20 points or more) of a slab nearest the
-// plane's centre (its bounding box's distance from it); empty when none.
-Slab nearest_part(const Slab& q) {
-  const auto comps = components(q, 6);
+// The connected part (6 mm grid, 20 points or more, on a dense scan) of a slab
+// nearest the plane's centre (its bounding box's distance from it); empty when
+// none.
+Slab nearest_part(const Cloud& cloud, const Slab& q) {
+  const auto comps = components(q, 6 * cloud.cell_scale());
   if (comps.size() == 1) return q;
   int best = -1;
   double nearest = 1e18;
   for (int k = 0; k < int(comps.size()); ++k) {
-    if (comps[std::size_t(k)].members.size() < 20) continue;
+    if (int(comps[std::size_t(k)].members.size()) < cloud.fewest(20)) continue;
     const Vec2 lo = comps[std::size_t(k)].lo, hi = comps[std::size_t(k)].hi;
     const double dist = std::hypot(std::max({lo.x(), -hi.x(), 0.0}), std::max({lo.y(), -hi.y(), 0.0}));
     if (dist < nearest) nearest = dist, best = k;
@@ -510,15 +536,15 @@ struct Detector {
   // body's axis (arms and legs, when apart, are other parts).
   Contour torso_slice(double z, double half = 2.0, double* front = nullptr, double* back = nullptr) {
     const Slab q = slab(C, horizontal(z), half, 0.45 * H);
-    if (q.rows() < 30) return {};
-    const auto comps = components(q, 6);
+    if (q.rows() < C.fewest(30)) return {};
+    const auto comps = components(q, 6 * C.cell_scale());
     // The torso may be several parts (the sides under the arms are often
     // unseen): every part but the arms' (parts about an arm's axis).
     double ya[2] = {kNaN, kNaN};
     for (int s = 0; s < 2; ++s) ya[s] = arm[s].y_at(z);
     std::vector<int> keep;
     for (const auto& t : comps) {
-      if (t.members.size() < 6) continue;
+      if (int(t.members.size()) < C.fewest(6)) continue;
       bool is_arm = false, merged[2] = {false, false};
       for (int s = 0; s < 2; ++s) {
         if (!std::isfinite(ya[s])) continue;
@@ -536,7 +562,7 @@ struct Detector {
         keep.push_back(i);
       }
     }
-    if (keep.size() < 30) return {};
+    if (int(keep.size()) < C.fewest(30)) return {};
     Contour c = contour_of(rows_of(q, keep));
     if (front) *front = c.centre.x() + radius_at(c.polar, 0);
     if (back) *back = c.centre.x() - radius_at(c.polar, kPi);
@@ -546,12 +572,12 @@ struct Detector {
   // A leg's part of a horizontal slice below the crotch (side +1 left, y > 0).
   Contour leg_slice(double z, int side, Vec2* centre = nullptr) {
     const Slab q = slab(C, horizontal(z), 2.0, 0.4 * H, [&](const Vec3& p) { return side * p.y() > -5; });
-    if (q.rows() < 20) return {};
-    const auto comps = components(q, 8);
+    if (q.rows() < C.fewest(20)) return {};
+    const auto comps = components(q, 8 * C.cell_scale());
     int best = -1;
     for (int k = 0; k < int(comps.size()); ++k) {
       if (std::abs(comps[k].centroid.y()) > 0.14 * H) continue;
-      if (comps[k].members.size() < 20) continue;
+      if (int(comps[k].members.size()) < C.fewest(20)) continue;
       best = k;
       break;
     }
@@ -618,16 +644,16 @@ CrownHole crown_hole(const Cloud& C) {
   CrownHole out;
   std::vector<Vec3> head;
   C.for_z(C.top() - kBand, C.top(), [&](int i) { head.push_back(C.at(i)); });
-  if (head.size() < 200) return out;
+  if (int(head.size()) < C.fewest_in_band(200)) return out;
   Vec2 m = Vec2::Zero();
   for (const auto& p : head) m += p.head<2>();
   m /= double(head.size());
   std::vector<double> radius, rim;
   for (const auto& p : head) {
     radius.push_back((p.head<2>() - m).norm());
-    if (p.z() > C.top() - 8) rim.push_back(radius.back());
+    if (p.z() > C.top() - 8 * C.sparsity()) rim.push_back(radius.back());
   }
-  if (rim.size() < 12) return out;
+  if (int(rim.size()) < C.fewest_in_band(12)) return out;
   std::nth_element(radius.begin(), radius.begin() + radius.size() / 2, radius.end());
   // An intact crown has its highest points within 0.4 of the band's median
   // radius of its axis.
@@ -667,7 +693,7 @@ void Detector::run() {
     std::vector<Vec3> top;
     C.for_z(C.top() - 35, C.top(), [&](int i) { top.push_back(C.at(i)); });
     H = C.top();
-    if (top.size() >= 30) {
+    if (int(top.size()) >= C.fewest_in_band(30)) {
       Eigen::MatrixXd M(top.size(), 6);
       Eigen::VectorXd b(top.size());
       Vec3 m = Vec3::Zero();
@@ -714,8 +740,8 @@ void Detector::run() {
   double zc = kNaN, x_pelvis = 0;
   {
     const Slab q = slab(C, horizontal(0.56 * H), 2.0, 0.3 * H);
-    if (q.rows() < 30) throw InvalidInputError("no trunk at 56% of the height: not a standing person");
-    const auto comps = components(q, 8);
+    if (q.rows() < C.fewest(30)) throw InvalidInputError("no trunk at 56% of the height: not a standing person");
+    const auto comps = components(q, 8 * C.cell_scale());
     int best = 0;
     for (int k = 0; k < int(comps.size()) && k < 3; ++k)
       if (comps[k].members.size() > comps[0].members.size() / 3 &&
@@ -735,12 +761,12 @@ void Detector::run() {
     // Thin, for the thighs' inner sides stand close to it; thicker only when
     // the scan is too sparse for a contour.
     Slab sq = slab(C, pl, 1.5, 0.22 * H);
-    if (sq.rows() < 250) sq = slab(C, pl, 3.0, 0.22 * H);
+    if (sq.rows() < C.fewest(250)) sq = slab(C, pl, 3.0, 0.22 * H);
     // Sparse sectors are holes: a few points leak in from the thighs' inner
     // sides. A sparse scan gets fewer, wider sectors.
     const int B = std::clamp(int(sq.rows() / 4), 36, 180);
     Contour c = contour_of(sq, B, false, std::max(3, int(sq.rows() / B / 4)));
-    double lowest = 1e18, lowest_seen = 1e18;
+    double lowest = 1e18, lowest_seen = 1e18, contour_lowest = kNaN;
     int j_low = -1;
     if (c.ok)
       for (int j = 0; j < c.polar.bins(); ++j) {
@@ -779,12 +805,12 @@ void Detector::run() {
       const int nb = int(0.24 * H / bin);
       std::vector<std::vector<double>> zb(nb);
       C.for_z(w0, w1, [&](int i) {
-        if (std::abs(P(i, 1)) >= 2) return;
+        if (std::abs(P(i, 1)) >= 2 * C.sparsity()) return;
         const int b = int(std::floor((P(i, 0) - x_pelvis + 0.12 * H) / bin));
         if (b >= 0 && b < nb) zb[b].push_back(P(i, 2));
       });
       const double crease = crease_level(zb, w1 - 5);
-      if (std::isfinite(crease) && crease > lowest) lowest = crease;
+      if (std::isfinite(crease) && crease > lowest) contour_lowest = lowest, lowest = crease;
     }
     // No adult's crotch lies under 38% of the stature (the ANSUR II subjects:
     // 42-54%); a lower one is a hole's filled contour sagging between the
@@ -799,27 +825,40 @@ void Detector::run() {
     // - a hole over the crotch itself (a patch of 90 mm or more about it), where
     //   the crotch is found at the walls' feet or the hole's rim: within 3 mm on
     //   four of six bench bodies holed by a sphere of 90 mm, 36 and 41 mm high
-    //   on two, 9-82 mm high with 120 mm;
-    // - a crease found above the crotch on an intact scan: three of the bench's
-    //   second hundred bodies, 28-37 mm high (none of the first hundred).
-    // It is flagged; the level stays (the thighs' highest inner points, where
-    // there are any, lie 12-20 mm under the truth on those three and are a
-    // hole's foot on the others).
+    //   on two, 9-82 mm high with 120 mm. It is flagged and the level stays
+    //   (the highest thigh point under a hole is the hole's foot);
+    // - a crease found above the crotch: the fallback of crease_level took a
+    //   wall's foot. Three of the bench's second hundred bodies read 28-37 mm
+    //   high; a sparse scan's crease is seen at fewer places (one man of the
+    //   first hundred +67 mm at 100,000 points). Where the crease rule raised
+    //   the level above the contour's lowest point, the crotch is lowered to
+    //   5 mm over the thighs' highest inner point above that (the three:
+    //   -7 to -15 mm; the man -5), and flagged.
+    auto thigh_point = [&](double x, double y) {
+      return std::abs(x - x_pelvis) <= 40 && std::abs(y) >= 3 && std::abs(y) <= 40;
+    };
     int under = 0;
-    C.for_z(lowest - 40, lowest - 5, [&](int i) {
-      const double y = std::abs(P(i, 1));
-      if (std::abs(P(i, 0) - x_pelvis) <= 40 && y >= 3 && y <= 40) ++under;
-    });
-    const bool holed = !fb && under == 0;
+    C.for_z(lowest - 40, lowest - 5, [&](int i) { under += thigh_point(P(i, 0), P(i, 1)); });
+    bool lowered = false;
+    if (!fb && under == 0 && std::isfinite(contour_lowest)) {
+      double top = -1e18;
+      C.for_z(contour_lowest, lowest, [&](int i) {
+        if (thigh_point(P(i, 0), P(i, 1))) top = std::max(top, P(i, 2));
+      });
+      if (top + 5 > contour_lowest && top + 5 >= kMinCrotchShare * H) lowest = top + 5, lowered = true;
+    }
+    const bool holed = !fb && under == 0 && !lowered;
     zc = fb ? kDefaultCrotchShare * H : lowest;
     V["crotch_height"] = zc;
-    landmark("crotch", zc, fb || holed,
+    landmark("crotch", zc, fb || holed || lowered,
              fb      ? fmt::format("§8 default: 48.1% of stature (the section's lowest point, {:.0f} mm, is {:.0f}% of it, "
                                    "below any adult's 38%: a hole over the crotch?)",
                                    lowest, 100 * lowest / H)
              : holed ? "§5.1, unconfirmed: no point of the thighs' inner sides in the 35 mm under it (a hole, or a "
                        "crease found too high); it may lie lower"
-                     : "§5.1: lowest point of the mid-sagittal trunk section, where the leg loops join");
+             : lowered ? "§5.1, the crease unconfirmed (no point of the thighs' inner sides in the 35 mm under it): "
+                         "5 mm over the thighs' highest inner point"
+                       : "§5.1: lowest point of the mid-sagittal trunk section, where the leg loops join");
   }
 
   // Arms: parts of horizontal slices beside the torso, between the crotch and
@@ -829,15 +868,15 @@ void Detector::run() {
     std::vector<double> radii[2];
     for (double z = 0.86 * H; z > zc - 0.1 * H; z -= 6) {
       const Slab q = slab(C, horizontal(z), 2.0, 0.6 * H);
-      if (q.rows() < 30) continue;
-      const auto comps = components(q, 6);
+      if (q.rows() < C.fewest(30)) continue;
+      const auto comps = components(q, 6 * C.cell_scale());
       // The torso (or the two legs): the large parts near the axis.
       double torso_half = 0;
       for (const auto& c : comps)
         if (c.members.size() >= comps[0].members.size() / 4 && std::abs(c.centroid.y()) < 0.09 * H)
           torso_half = std::max({torso_half, std::abs(c.lo.y()), std::abs(c.hi.y())});
       for (const auto& c : comps) {
-        if (c.members.size() < 15) continue;
+        if (int(c.members.size()) < C.fewest(15)) continue;
         const double y = c.centroid.y();
         if (std::abs(y) < 0.09 * H) continue;
         const int s = y > 0 ? 0 : 1;
@@ -896,10 +935,10 @@ void Detector::run() {
       // The gap just below the separation level: torso side and arm side.
       const double z0 = arm[s].z_sep - 4;
       const Slab q = slab(C, horizontal(z0), 2.0, 0.6 * H);
-      const auto comps = components(q, 6);
+      const auto comps = components(q, 6 * C.cell_scale());
       double torso_side = 0, arm_side = 1e18, ax0 = 0, ax1 = 0;
       for (const auto& c : comps) {
-        if (c.members.size() < 10) continue;
+        if (int(c.members.size()) < C.fewest(10)) continue;
         const double y = sy * c.centroid.y();
         const double inner = sy > 0 ? c.lo.y() : -c.hi.y(), outer = sy > 0 ? c.hi.y() : -c.lo.y();
         if (std::abs(c.centroid.y()) < 0.09 * H) torso_side = std::max(torso_side, outer);
@@ -908,13 +947,16 @@ void Detector::run() {
       // Follow the gap up, 1 mm at a time, in front of the arm's extent, until
       // it closes.
       double apex = z0;
+      // A sparse scan's gap is followed through thicker bands, and closes
+      // wider: its points' own spacing.
+      const double sparse = C.sparsity();
       std::vector<Vec2> narrowing;  // (height, gap width) of each step the gap followed
       if (arm_side < 1e17 && arm_side > torso_side) {
         double g0 = torso_side, g1 = arm_side, width = arm_side - torso_side;
         int wider = 0;
         for (double z = z0; z < z0 + 0.08 * H; z += 1) {
           std::vector<double> ys;
-          C.for_z(z - 1, z + 1, [&](int i) {
+          C.for_z(z - sparse, z + sparse, [&](int i) {
             const double y = sy * P(i, 1);
             if (P(i, 0) >= ax0 && P(i, 0) <= ax1 && y > g0 - 25 && y < g1 + 25) ys.push_back(y);
           });
@@ -928,11 +970,11 @@ void Detector::run() {
           // Closed; or wider than below for three steps running, which is a
           // hole in the scan (the side under the arm is often unseen), not
           // the gap (noise alone widens it by a step now and then).
-          if (best < 2.5) {
+          if (best < 2.5 * sparse) {
             apex = z;
             break;
           }
-          if (best > width + 3) {
+          if (best > width + 3 * sparse) {
             if (++wider == 3) break;
             continue;
           }
@@ -1166,7 +1208,10 @@ void Detector::run() {
       auto [ag, az] = argmin_in(0.035 * H, 0.12 * H);
       if (std::isfinite(az)) az = refine_v(az, 24, 0.035 * H, 0.12 * H, side);
       ankle_g += ag, ankle_z += az;
-      ankle_seen[s] = std::isfinite(az) && leg_slice(az, side, &ankle_c[s]).ok;
+      // The ankle's centre from its slice, or one a few millimetres off (a
+      // sparse scan's slice at the very level may hold too few points).
+      for (const double dz : {0.0, 4.0, -4.0, 8.0, -8.0})
+        if (!ankle_seen[s] && std::isfinite(az)) ankle_seen[s] = leg_slice(az + dz, side, &ankle_c[s]).ok;
     }
     knee_z /= 2, ankle_z /= 2;
     if (!(ankle_g < 0.6 * thigh))
@@ -1219,7 +1264,7 @@ void Detector::run() {
     for (double z = z_ax + 0.01 * H; z < 0.93 * H; z += 3) {
       std::vector<double> xs;
       const Slab q = slab(C, horizontal(z), 1.5, 0.3 * H, [](const Vec3& p) { return std::abs(p.y()) < 10; });
-      if (q.rows() < 6) continue;
+      if (q.rows() < C.fewest(6)) continue;
       std::vector<double> x(q.rows());
       for (int i = 0; i < q.rows(); ++i) x[i] = q(i, 0);
       std::sort(x.begin(), x.end());
@@ -1397,8 +1442,8 @@ void Detector::run() {
     double best = 0, len = 0, br = 0, z_brow = 0.5 * (nb_c.z() + H);
     for (double z = std::max(0.86 * H, nb_c.z() + 70 * H / 1700.0); z < 0.96 * H; z += 3) {
       const Slab q = slab(C, horizontal(z), 1.5, 0.13 * H);
-      if (q.rows() < 20) continue;
-      const auto comps = components(q, 8);
+      if (q.rows() < C.fewest(20)) continue;
+      const auto comps = components(q, 8 * C.cell_scale());
       const Contour c = contour_of(rows_of(q, comps[0].members));
       if (!c.ok) continue;
       const double g = c.round_girth();
@@ -1436,7 +1481,7 @@ void Detector::run() {
       for (double y = neck_half + 10; y < neck_half + 0.17 * H; y += 3) {
         double t3[3] = {-1e18, -1e18, -1e18};
         C.for_z(z_ax, 0.9 * H, [&](int i) {
-          if (std::abs(sy * P(i, 1) - y) >= 1.5 || std::abs(P(i, 0) - x_arm) > 12) return;
+          if (std::abs(sy * P(i, 1) - y) >= 1.5 * C.sparsity() || std::abs(P(i, 0) - x_arm) > 12) return;
           const double z = P(i, 2);
           if (z > t3[0]) t3[2] = t3[1], t3[1] = t3[0], t3[0] = z;
           else if (z > t3[1]) t3[2] = t3[1], t3[1] = z;
@@ -1655,7 +1700,7 @@ void Detector::run() {
         Slab q = slab(C, pl, 2.0, std::min(0.045 * H, 1.5 * a.r));
         // An arm hanging close: the slab also holds the torso beside it. The
         // connected part nearest the axis is the arm, as in the sections' fit.
-        if (q.rows() >= 20) q = nearest_part(q);
+        if (q.rows() >= C.fewest(20)) q = nearest_part(C, q);
         Contour c = contour_of(q, 48);
         if (!c.ok) continue;
         tt.push_back(t), gg.push_back(c.round_girth()), ww.push_back(std::max(c.extent_u(), c.extent_v()));
@@ -2033,12 +2078,12 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
         }
         return !d.on_arm(x);
       });
-      if (q.rows() < 20) continue;
+      if (q.rows() < cloud.fewest(20)) continue;
       // An arm hanging close to the torso: the slab about its axis also holds
       // the chest's or back's surface beside it. Only the connected part
       // nearest the section's centre is the arm.
       if (is_arm) {
-        q = nearest_part(q);
+        q = nearest_part(cloud, q);
         if (q.rows() == 0) continue;
       }
     }

@@ -10,6 +10,7 @@
 /// each well-observed section's key points and tension are fitted to the scan's
 /// contour at that section by least squares with Ceres (Wang, Qin & Guan eq. 5).
 #include <array>
+#include <cstddef>
 #include <map>
 #include <string>
 #include <vector>
@@ -17,6 +18,11 @@
 #include "modeling/scan/process_scan.h"
 
 namespace sartor::modeling {
+
+/// Scans of this many points or more are dense: every rule's thresholds are
+/// those it was tuned with. A sparser scan's slabs, gaps and point counts scale
+/// with its points' spacing, which grows as sqrt(kDenseScanPoints / points).
+inline constexpr std::size_t kDenseScanPoints = 300'000;
 
 /// What measure_cloud found on the cloud.
 struct CloudMeasures {

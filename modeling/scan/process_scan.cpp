@@ -70,7 +70,15 @@ ScanResult process_scan(const Points& raw, const ScanOptions& opts, const std::s
       throw InvalidInputError(fmt::format(
           "a second body ({} points beside the {} kept) stands apart from this one: one person per scan",
           clean.removed_clusters, clean.kept));
-    const OrientResult o = orient(clean.points, opts.orientation);
+    // orient's slice counts are for a dense scan; a sparser one's slices of
+    // the same thickness hold proportionally fewer points (a 25,000-point
+    // scan's ankle slice 100-160, refused at 200), down to a floor of 40.
+    OrientOptions orientation = opts.orientation;
+    if (clean.kept < kDenseScanPoints)
+      orientation.min_slice_points = std::max<std::size_t>(
+          std::min<std::size_t>(40, orientation.min_slice_points),
+          orientation.min_slice_points * clean.kept / kDenseScanPoints);
+    const OrientResult o = orient(clean.points, orientation);
     rep.yaw_deg = o.yaw_deg;
     rep.facing_deg = o.facing_deg;
     const CloudMeasures cm = measure_cloud(o.points);

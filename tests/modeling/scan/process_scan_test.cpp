@@ -328,11 +328,11 @@ struct BenchBody {
   ScanSimResult scan;
   ScanResult r;
 };
-BenchBody bench_scan_of(std::uint64_t seed, int i) {
+BenchBody bench_scan_of(std::uint64_t seed, int i, const ScanSimOptions& scanner = {}) {
   BenchBody b;
   b.person = bench::draw_people(i + 1, seed, "bench")[std::size_t(i)];
   b.truth = synthesize_body(b.person, {.arm_abduction_deg = bench::accuracy_abduction(seed, i)});
-  b.scan = simulate_scan(build_mesh(b.truth.model), {}, bench::accuracy_scan_seed(seed, i));
+  b.scan = simulate_scan(build_mesh(b.truth.model), scanner, bench::accuracy_scan_seed(seed, i));
   return b;
 }
 BenchBody bench_body(std::uint64_t seed, int i) {
@@ -454,8 +454,9 @@ const LandmarkReport* find_landmark(const ScanResult& r, const std::string& name
 // the crotch found hold none of their points, the crotch is flagged as
 // unconfirmed: over a hole of 120 mm about this man's crotch it was found 82 mm
 // high with no flag, and on the bench's second draw three intact bodies read
-// 28-37 mm high (this woman +36.8) with none. An intact, well-found crotch is
-// not flagged.
+// 28-37 mm high (this woman +36.8) with none; their crotch is now lowered to
+// just over the thighs' highest inner point (she reads -10.2) and flagged. An
+// intact, well-found crotch is not flagged.
 TEST(ProcessScan, a_crotch_with_no_thigh_under_it_is_flagged) {
   auto flagged = [](const ScanResult& r) {
     const LandmarkReport* c = find_landmark(r, "crotch");
@@ -475,11 +476,43 @@ TEST(ProcessScan, a_crotch_with_no_thigh_under_it_is_flagged) {
   }
   BenchBody high, good;
   ASSERT_NO_THROW(high = bench_body(2, 74));
-  EXPECT_GT(high.r.measured.values["crotch_height"] - high.truth.measured.values["crotch_height"], 20);
+  EXPECT_NEAR(high.r.measured.values["crotch_height"], high.truth.measured.values["crotch_height"], 15);
   EXPECT_TRUE(flagged(high.r)) << "a crotch found high on an intact scan";
   ASSERT_NO_THROW(good = bench_body(1, 0));
   EXPECT_NEAR(good.r.measured.values["crotch_height"], good.truth.measured.values["crotch_height"], 6);
   EXPECT_FALSE(flagged(good.r));
+}
+
+// Scans sparser than the scanner's 400,000 points (the issue's floor is 20,000
+// after filtering; populate's default is 200,000). The detectors' slabs, grids,
+// gap widths and point counts were tuned on dense scans and now scale with the
+// points' spacing (`Cloud::sparsity` in fit_body.cpp). Before, none of the
+// bench's first ten bodies was measured at 40,000 or 25,000 points ("the ankle
+// slice ... holds 158 points (at least 200 needed)"), and at 100,000 the
+// armpits read up to 38 mm high and the busts up to 59 mm small. Bounds a
+// little over the worst of these four bodies (at 100,000 points: stature -5.9,
+// crotch -6.6, axilla +15.5, bust -5.9, waist +2.2, hip -4.7; at 25,000: -9.3,
+// -16.3, -28.8, -23.5, +3.7, -5.1).
+TEST(ProcessScan, sparse_scans_are_measured) {
+  struct Density {
+    std::size_t points;
+    double stature, crotch, axilla, bust, waist, hip;
+  };
+  for (const Density& d : {Density{100'000, 8, 10, 20, 10, 6, 8}, Density{25'000, 12, 20, 35, 30, 8, 10}}) {
+    for (int i : {0, 1, 3, 7}) {
+      SCOPED_TRACE(fmt::format("body {} at {} points", i, d.points));
+      BenchBody b = bench_scan_of(1, i, {.target_points = d.points});
+      ASSERT_NO_THROW(b.r = process_scan(b.scan.points, {}, b.person.id));
+      const auto& t = b.truth.measured.values;
+      const auto& m = b.r.measured.values;
+      EXPECT_NEAR(m["stature"], t["stature"], d.stature);
+      EXPECT_NEAR(m["crotch_height"], t["crotch_height"], d.crotch);
+      EXPECT_NEAR(m["axilla_height"], t["axilla_height"], d.axilla);
+      EXPECT_NEAR(m["bust_girth"], t["bust_girth"], d.bust);
+      EXPECT_NEAR(m["waist_girth"], t["waist_girth"], d.waist);
+      EXPECT_NEAR(m["hip_girth"], t["hip_girth"], d.hip);
+    }
+  }
 }
 
 // A scan without the top of its head, as the top cameras leave a tall person's:
