@@ -653,7 +653,7 @@ CrownHole crown_hole(const Cloud& C) {
     radius.push_back((p.head<2>() - m).norm());
     if (p.z() > C.top() - 8 * C.sparsity()) rim.push_back(radius.back());
   }
-  if (int(rim.size()) < C.fewest_in_band(12)) return out;
+  if (int(rim.size()) < C.fewest(12)) return out;  // its band thickens with the sparsity
   std::nth_element(radius.begin(), radius.begin() + radius.size() / 2, radius.end());
   // An intact crown has its highest points within 0.4 of the band's median
   // radius of its axis.
@@ -693,7 +693,7 @@ void Detector::run() {
     std::vector<Vec3> top;
     C.for_z(C.top() - 35, C.top(), [&](int i) { top.push_back(C.at(i)); });
     H = C.top();
-    if (int(top.size()) >= C.fewest_in_band(30)) {
+    if (int(top.size()) >= std::max(6, C.fewest_in_band(30))) {  // six coefficients
       Eigen::MatrixXd M(top.size(), 6);
       Eigen::VectorXd b(top.size());
       Vec3 m = Vec3::Zero();
@@ -766,7 +766,7 @@ void Detector::run() {
     // sides. A sparse scan gets fewer, wider sectors.
     const int B = std::clamp(int(sq.rows() / 4), 36, 180);
     Contour c = contour_of(sq, B, false, std::max(3, int(sq.rows() / B / 4)));
-    double lowest = 1e18, lowest_seen = 1e18, contour_lowest = kNaN;
+    double lowest = 1e18, lowest_seen = 1e18;
     int j_low = -1;
     if (c.ok)
       for (int j = 0; j < c.polar.bins(); ++j) {
@@ -810,7 +810,7 @@ void Detector::run() {
         if (b >= 0 && b < nb) zb[b].push_back(P(i, 2));
       });
       const double crease = crease_level(zb, w1 - 5);
-      if (std::isfinite(crease) && crease > lowest) contour_lowest = lowest, lowest = crease;
+      if (std::isfinite(crease) && crease > lowest) lowest = crease;
     }
     // No adult's crotch lies under 38% of the stature (the ANSUR II subjects:
     // 42-54%); a lower one is a hole's filled contour sagging between the
@@ -825,40 +825,27 @@ void Detector::run() {
     // - a hole over the crotch itself (a patch of 90 mm or more about it), where
     //   the crotch is found at the walls' feet or the hole's rim: within 3 mm on
     //   four of six bench bodies holed by a sphere of 90 mm, 36 and 41 mm high
-    //   on two, 9-82 mm high with 120 mm. It is flagged and the level stays
-    //   (the highest thigh point under a hole is the hole's foot);
-    // - a crease found above the crotch: the fallback of crease_level took a
-    //   wall's foot. Three of the bench's second hundred bodies read 28-37 mm
-    //   high; a sparse scan's crease is seen at fewer places (one man of the
-    //   first hundred +67 mm at 100,000 points). Where the crease rule raised
-    //   the level above the contour's lowest point, the crotch is lowered to
-    //   5 mm over the thighs' highest inner point above that (the three:
-    //   -7 to -15 mm; the man -5), and flagged.
-    auto thigh_point = [&](double x, double y) {
-      return std::abs(x - x_pelvis) <= 40 && std::abs(y) >= 3 && std::abs(y) <= 40;
-    };
+    //   on two, 9-82 mm high with 120 mm;
+    // - a crease found above the crotch on an intact scan: three of the bench's
+    //   second hundred bodies, 28-37 mm high (none of the first hundred).
+    // It is flagged; the level stays (the thighs' highest inner points, where
+    // there are any, lie 12-20 mm under the truth on those three and are a
+    // hole's foot on the others).
     int under = 0;
-    C.for_z(lowest - 40, lowest - 5, [&](int i) { under += thigh_point(P(i, 0), P(i, 1)); });
-    bool lowered = false;
-    if (!fb && under == 0 && std::isfinite(contour_lowest)) {
-      double top = -1e18;
-      C.for_z(contour_lowest, lowest, [&](int i) {
-        if (thigh_point(P(i, 0), P(i, 1))) top = std::max(top, P(i, 2));
-      });
-      if (top + 5 > contour_lowest && top + 5 >= kMinCrotchShare * H) lowest = top + 5, lowered = true;
-    }
-    const bool holed = !fb && under == 0 && !lowered;
+    C.for_z(lowest - 40, lowest - 5, [&](int i) {
+      const double y = std::abs(P(i, 1));
+      if (std::abs(P(i, 0) - x_pelvis) <= 40 && y >= 3 && y <= 40) ++under;
+    });
+    const bool holed = !fb && under == 0;
     zc = fb ? kDefaultCrotchShare * H : lowest;
     V["crotch_height"] = zc;
-    landmark("crotch", zc, fb || holed || lowered,
+    landmark("crotch", zc, fb || holed,
              fb      ? fmt::format("§8 default: 48.1% of stature (the section's lowest point, {:.0f} mm, is {:.0f}% of it, "
                                    "below any adult's 38%: a hole over the crotch?)",
                                    lowest, 100 * lowest / H)
              : holed ? "§5.1, unconfirmed: no point of the thighs' inner sides in the 35 mm under it (a hole, or a "
                        "crease found too high); it may lie lower"
-             : lowered ? "§5.1, the crease unconfirmed (no point of the thighs' inner sides in the 35 mm under it): "
-                         "5 mm over the thighs' highest inner point"
-                       : "§5.1: lowest point of the mid-sagittal trunk section, where the leg loops join");
+                     : "§5.1: lowest point of the mid-sagittal trunk section, where the leg loops join");
   }
 
   // Arms: parts of horizontal slices beside the torso, between the crotch and
@@ -949,14 +936,14 @@ void Detector::run() {
       double apex = z0;
       // A sparse scan's gap is followed through thicker bands, and closes
       // wider: its points' own spacing.
-      const double sparse = C.sparsity();
+      const double sparsity = C.sparsity();
       std::vector<Vec2> narrowing;  // (height, gap width) of each step the gap followed
       if (arm_side < 1e17 && arm_side > torso_side) {
         double g0 = torso_side, g1 = arm_side, width = arm_side - torso_side;
         int wider = 0;
         for (double z = z0; z < z0 + 0.08 * H; z += 1) {
           std::vector<double> ys;
-          C.for_z(z - sparse, z + sparse, [&](int i) {
+          C.for_z(z - sparsity, z + sparsity, [&](int i) {
             const double y = sy * P(i, 1);
             if (P(i, 0) >= ax0 && P(i, 0) <= ax1 && y > g0 - 25 && y < g1 + 25) ys.push_back(y);
           });
@@ -970,11 +957,11 @@ void Detector::run() {
           // Closed; or wider than below for three steps running, which is a
           // hole in the scan (the side under the arm is often unseen), not
           // the gap (noise alone widens it by a step now and then).
-          if (best < 2.5 * sparse) {
+          if (best < 2.5 * sparsity) {
             apex = z;
             break;
           }
-          if (best > width + 3 * sparse) {
+          if (best > width + 3 * sparsity) {
             if (++wider == 3) break;
             continue;
           }

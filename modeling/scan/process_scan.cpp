@@ -71,8 +71,9 @@ ScanResult process_scan(const Points& raw, const ScanOptions& opts, const std::s
           "a second body ({} points beside the {} kept) stands apart from this one: one person per scan",
           clean.removed_clusters, clean.kept));
     // orient's slice counts are for a dense scan; a sparser one's slices of
-    // the same thickness hold proportionally fewer points (a 25,000-point
-    // scan's ankle slice 100-160, refused at 200), down to a floor of 40.
+    // the same thickness hold proportionally fewer points (a 40,000-point
+    // scan's ankle slice about 160, a 20,000-point one's 70-95, refused at
+    // 200), down to a floor of 40.
     OrientOptions orientation = opts.orientation;
     if (clean.kept < kDenseScanPoints)
       orientation.min_slice_points = std::max<std::size_t>(

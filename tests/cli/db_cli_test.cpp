@@ -227,9 +227,9 @@ TEST_F(DbCli, export_from_the_database_reads_back) {
 
 TEST_F(DbCli, populate_scan_path_exits_one_exactly_when_it_stores_fewer_than_asked) {
   // The scan path runs process_scan on a simulated scan held in memory; 15,000
-  // points are fewer than the pipeline takes (20,000 after filtering), so every
-  // body is refused, and replaced from the reserve (4 per sex) until it runs
-  // out. The exit code, the summary and the scans table must agree.
+  // points are fewer than the pipeline takes (20,000), so every body is
+  // refused, and replaced from the reserve (4 per sex) until it runs out. The
+  // exit code, the summary and the scans table must agree.
   const fs::path file = *dir_ / "scanned.sartor";
   const RunResult r = sartor("populate --count 2 --points 15000 --seed 5 --jobs 2 --json --db " + quote(file));
   ASSERT_TRUE(r.code == 0 || r.code == 1) << r.err;
