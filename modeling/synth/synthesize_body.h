@@ -28,7 +28,7 @@ struct SynthesisOptions {
   /// Catalogue measurements to meet besides the person's ANSUR counterparts, by
   /// name (mm). Only those synthesis has a control for count: ankle_height
   /// (a scan measures it; ANSUR's lateral malleolus is another landmark).
-  std::map<std::string, double> extra_targets;
+  std::map<std::string, double> extra_targets{};
   int max_iterations = 16;         ///< outer re-measure loops
   double tolerance_mm = 0.3;       ///< stop when every target is this close
 };

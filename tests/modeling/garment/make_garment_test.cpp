@@ -283,11 +283,13 @@ TEST(MakeGarment, side_panels_meet_the_limits_where_the_bust_lies_at_the_armpit)
     const Garment g = make_garment(body, {.type = GarmentType::bodice});
     const std::string what = fmt::format("seed {} woman {} bodice", seed, i);
     expect_flattening_limits(g, what);
-    for (const auto& p : g.pieces)
-      if (p.name.rfind("front_side", 0) == 0)
+    for (const auto& p : g.pieces) {
+      if (p.name.rfind("front_side", 0) == 0) {
         EXPECT_TRUE(std::any_of(p.darts.begin(), p.darts.end(),
                                 [](const Dart& d) { return d.name == "dart_side"; }))
             << what << ": " << p.name << " has no side bust dart";
+      }
+    }
   }
 }
 
