@@ -3,10 +3,11 @@
 //   (a) accuracy on synthetic people: N bodies drawn from the ANSUR II summary
 //       (women and men alternating), synthesised, scanned with the simulated
 //       scanner's defaults (~400,000 points, or --points, random yaw and
-//       offset) and run through process_scan; per catalogue measurement the mean error, MAE and
-//       the 95% confidence interval of the mean error against the synthesis truth
-//       (measure() of the synthesised model). ISO 20685-1 asks that the interval
-//       lie inside the measurement's allowance; the table says which do.
+//       offset) and run through process_scan; per catalogue measurement the
+//       mean error, MAE and the 95% confidence interval of the mean error
+//       against the synthesis truth (measure() of the synthesised model).
+//       ISO 20685-1 asks that the interval lie inside the measurement's
+//       allowance; the table says which do.
 //   (b) the MakeHuman scans of ../shared/data (another scanner, realistic bodies)
 //       against their files' truth_mm, body by body, with the MAE.
 //   (c) timing: median and p95 wall time of process_scan on 400,000-point scans

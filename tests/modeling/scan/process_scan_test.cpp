@@ -335,8 +335,8 @@ BenchBody bench_scan_of(std::uint64_t seed, int i, const ScanSimOptions& scanner
   b.scan = simulate_scan(build_mesh(b.truth.model), scanner, bench::accuracy_scan_seed(seed, i));
   return b;
 }
-BenchBody bench_body(std::uint64_t seed, int i) {
-  BenchBody b = bench_scan_of(seed, i);
+BenchBody bench_body(std::uint64_t seed, int i, const ScanSimOptions& scanner = {}) {
+  BenchBody b = bench_scan_of(seed, i, scanner);
   b.r = process_scan(b.scan.points, {}, b.person.id);
   return b;
 }
@@ -501,8 +501,8 @@ TEST(ProcessScan, sparse_scans_are_measured) {
   for (const Density& d : {Density{100'000, 8, 10, 20, 10, 6, 8}, Density{25'000, 12, 20, 35, 30, 8, 10}}) {
     for (int i : {0, 1, 3, 5}) {
       SCOPED_TRACE(fmt::format("body {} at {} points", i, d.points));
-      BenchBody b = bench_scan_of(1, i, {.target_points = d.points});
-      ASSERT_NO_THROW(b.r = process_scan(b.scan.points, {}, b.person.id));
+      BenchBody b;
+      ASSERT_NO_THROW(b = bench_body(1, i, {.target_points = d.points}));
       const auto& t = b.truth.measured.values;
       const auto& m = b.r.measured.values;
       EXPECT_NEAR(m["stature"], t["stature"], d.stature);
