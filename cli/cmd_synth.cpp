@@ -131,7 +131,7 @@ void make_body(const SynthArgs& args, Body& b) {
   if (!args.no_scan) {
     const std::string scan_name = b.person.id + ".scan.ply";
     const ScanSimResult scan =
-        simulate_scan(build_mesh(res.model), {.target_points = args.points}, b.scan_seed);
+        simulate_scan(build_mesh(res.model), {.target_points = args.points, .dimples = {res.navel}}, b.scan_seed);
     write_points_ply(dir / scan_name, scan.points,
                      fmt::format("sartor synth {} scan seed {}", b.person.id, b.scan_seed));
     b.scan_points = static_cast<std::size_t>(scan.points.rows());

@@ -286,7 +286,7 @@ IngestSummary populate(Database& db, const PopulateOptions& opts) {
         w.scan.units = "mm";
         w.scan.pipeline_version = "synthesize_body (direct)";
       } else {
-        const ScanSimResult sim = simulate_scan(build_mesh(syn.model), {.target_points = opts.points}, rng());
+        const ScanSimResult sim = simulate_scan(build_mesh(syn.model), {.target_points = opts.points, .dimples = {syn.navel}}, rng());
         const Points& pts = sim.points;
         w.scan.content_hash = sha256_hex(std::string_view(reinterpret_cast<const char*>(pts.data()),
                                                           std::size_t(pts.size()) * sizeof(double)));

@@ -1,6 +1,7 @@
 #include "modeling/scan/fit_body.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -1591,21 +1592,64 @@ void Detector::run() {
   double z_om = kNaN;
   {
     std::vector<double> zz, fx;
+    // Rule 4 looks at the front near the centre line, in columns 4 mm apart
+    // out to 24 mm either side of the mid-sagittal plane (the orientation's yaw
+    // may miss the navel by a few degrees), each the median x of the front's
+    // points within 6 mm of it. The polar contour's front will not do: it is a
+    // sector's inner-band median over 10 mm of a belly, which halves a navel's
+    // depth.
+    constexpr int kColumns = 13;
+    const double line_half = 2.0 * C.sparsity(), line_band = 6.0 * C.sparsity();
+    std::vector<std::array<double, kColumns>> cols;
+    std::array<std::vector<double>, kColumns> xs;
+    auto front_columns = [&](const Level& l) {
+      for (auto& x : xs) x.clear();
+      const double x_mid = 0.5 * (l.front + l.back);
+      C.for_z_points(l.z - line_half, l.z + line_half, [&](int, const Vec3& p) {
+        if (p.x() <= x_mid) return;
+        for (int k = 0; k < kColumns; ++k)
+          if (std::abs(p.y() - 4.0 * (k - kColumns / 2)) < line_band) xs[std::size_t(k)].push_back(p.x());
+      });
+      std::array<double, kColumns> f;
+      for (std::size_t k = 0; k < f.size(); ++k) {
+        auto& x = xs[k];
+        f[k] = kNaN;
+        if (int(x.size()) < C.fewest(6)) continue;
+        std::nth_element(x.begin(), x.begin() + std::ptrdiff_t(x.size() / 2), x.end());
+        f[k] = x[x.size() / 2];
+      }
+      return f;
+    };
+    // An apple-shaped body's natural waist is at its hip (see the waist and the
+    // default below): its navel is looked for up to 15% of stature over the hip.
+    const double z_top = z_waist > z_hip + 100 ? z_waist : z_hip + 0.15 * H;
     for (const auto& l : torso)
-      if (l.z > z_hip + 20 && l.z < z_waist - 5) zz.push_back(l.z), fx.push_back(l.front);
+      if (l.z > z_hip + 20 && l.z < z_top - 5) zz.push_back(l.z), fx.push_back(l.front), cols.push_back(front_columns(l));
     std::string rule;
     bool fb = false;
-    // Dimple: the front dips at least 5 mm below the line of its neighbours
-    // 12 mm away, away from the hip and the waist.
-    double deepest = 5;
+    // Dimple: a pit, not a fold. Its depth is the lesser of how far a column
+    // dips below the line of its neighbours 12 mm above and below, and below
+    // the columns 12 mm either side; the deepest over 2.5 mm, away from the
+    // hip and the waist, is the navel. On the bench's two hundred bodies (whose
+    // navels are 8 mm deep, SynthesisResult::navel) the deepest pit is 3.0 mm
+    // or more on 199 (1.5 on the other, which rule 5 then takes); scanned
+    // without their navels, none is deeper than 1.8 mm.
+    double deepest = 2.5;
     for (int i = 4; i + 4 < int(zz.size()); ++i) {
-      if (zz[i] < z_hip + 0.04 * H || zz[i] > z_waist - 0.01 * H) continue;
-      const double dip = 0.5 * (fx[i - 4] + fx[i + 4]) - fx[i];
-      if (dip > deepest) deepest = dip, z_om = zz[i];
+      if (zz[i] < z_hip + 0.04 * H || zz[i] > z_top - 0.01 * H) continue;
+      for (std::size_t k = 3; k + 3 < std::size_t(kColumns); ++k) {
+        const double dip = 0.5 * (cols[i - 4][k] + cols[i + 4][k]) - cols[i][k];
+        const double lat = 0.5 * (cols[i][k - 3] + cols[i][k + 3]) - cols[i][k];
+        if (std::isfinite(dip) && std::isfinite(lat) && std::min(dip, lat) > deepest)
+          deepest = std::min(dip, lat), z_om = zz[i];
+      }
     }
     if (std::isfinite(z_om)) {
       rule = "§6 rule 4: navel dimple on the front centre line";
-    } else if (zz.size() > 8) {
+    }
+    // Rule 5 looks between the hip and the natural waist only.
+    while (!zz.empty() && zz.back() >= z_waist - 5) zz.pop_back(), fx.pop_back();
+    if (!std::isfinite(z_om) && zz.size() > 8) {
       // The belly's apex, when it stands out from both ends: 4 mm over the
       // hip's side, 2 over the waist's (a belly that only levels off under
       // the waist, 2-4 mm over it, was left to the default, 34 mm high on one

@@ -534,7 +534,34 @@ struct ShotSetup {
   double noise_sd;
   std::uint64_t seed;
   bool keep_points;
+  std::vector<SurfaceDimple> dimples;  // posed
 };
+
+// How much farther along a ray of direction `dir` the surface lies past the mesh
+// hit p, for the dimples the mesh does not hold. The dimpled surface lies
+// depth(r) under the mesh along the dimple's normal (a height field over the
+// mesh); the ray is marched from p in 0.2 mm steps to where it first reaches it,
+// so an oblique ray meets the dimple's far wall (rays more oblique to the
+// normal than 78 degrees keep the mesh's surface).
+double dimple_extra(const std::vector<SurfaceDimple>& dimples, const Vec3& p, const Vec3& dir) {
+  for (const auto& d : dimples) {
+    const double cosang = -dir.dot(d.normal);
+    if (cosang < 0.2) continue;
+    auto depth_at = [&](const Vec3& q) {
+      const Vec3 w = q - d.centre;
+      const double h = w.dot(d.normal);
+      if (std::abs(h) > d.radius_mm) return 0.0;
+      const double r2 = (w - h * d.normal).squaredNorm() / (d.radius_mm * d.radius_mm);
+      return r2 < 1 ? d.depth_mm * (1 - r2) * (1 - r2) : 0.0;
+    };
+    if (depth_at(p) <= 0) continue;
+    constexpr double kStep = 0.2;
+    double s = 0;
+    while (s * cosang < depth_at(p + s * dir)) s += kStep;
+    return s;
+  }
+  return 0;
+}
 
 CameraShot shoot(const Camera& cam, int cam_index, const ShotSetup& s) {
   CameraShot shot;
@@ -609,7 +636,8 @@ CameraShot shoot(const Camera& cam, int cam_index, const ShotSetup& s) {
       if (!(c > s.cos_grazing * nn)) continue;
       ++shot.hits;
       if (!s.keep_points) continue;
-      const double range = hit.t + s.noise_sd * rng.normal();
+      double range = hit.t + s.noise_sd * rng.normal();
+      if (!s.dimples.empty()) range += dimple_extra(s.dimples, cam.pos + double(hit.t) * dir, dir);
       const Vec3 p = cam.pos + range * dir;
       shot.xyz.insert(shot.xyz.end(), {static_cast<float>(p.x()), static_cast<float>(p.y()),
                                        static_cast<float>(p.z())});
@@ -668,6 +696,12 @@ void validate(const TriMesh& body, const ScanSimOptions& o) {
         "cluster_max_distance_mm >= cluster_min_distance_mm");
   check(std::isfinite(o.max_offset_mm) && o.max_offset_mm >= 0, "max_offset_mm >= 0");
   check(std::isfinite(o.yaw_deg), "yaw_deg is finite");
+  for (const auto& d : o.dimples) {
+    check(d.centre.allFinite(), "dimples[].centre is finite");
+    check(d.normal.allFinite() && std::abs(d.normal.norm() - 1) < 1e-6, "dimples[].normal is a unit vector");
+    check(std::isfinite(d.radius_mm) && d.radius_mm > 0, "dimples[].radius_mm > 0");
+    check(std::isfinite(d.depth_mm) && d.depth_mm >= 0, "dimples[].depth_mm >= 0");
+  }
 
   if (body.faces.rows() == 0 || body.vertices.rows() == 0)
     throw InvalidInputError("simulate_scan: the body mesh has no faces");
@@ -721,7 +755,13 @@ ScanSimResult simulate_scan(const TriMesh& body, const ScanSimOptions& opts, std
                   static_cast<float>(std::cos(opts.grazing_limit_deg * kPi / 180)),
                   opts.range_noise_mm,
                   seed,
-                  false};
+                  false,
+                  {}};
+  for (SurfaceDimple d : opts.dimples) {
+    d.centre = rot * d.centre + res.offset;
+    d.normal = rot * d.normal;
+    setup.dimples.push_back(d);
+  }
   double area = 0;
   for (const auto& c : cams) area += rect_area(c);
   if (!(area > 0))

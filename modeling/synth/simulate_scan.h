@@ -14,10 +14,23 @@
 /// is below grazing_limit_deg.
 
 #include <cstdint>
+#include <vector>
 
 #include "modeling/core/types.h"
 
 namespace sartor::modeling {
+
+/// A dimple in the body's surface that the mesh is too coarse to hold (the navel:
+/// the feature model's rings lie 30-50 mm apart there and its samples 14 mm):
+/// rays that hit the mesh within radius_mm of the axis through `centre` along
+/// `normal` (outward, unit) reach depth_mm (1 - (r / radius_mm)^2)^2 deeper along
+/// the normal, r the distance from the axis. In the body's frame, before the pose.
+struct SurfaceDimple {
+  Vec3 centre = Vec3::Zero();
+  Vec3 normal = Vec3::UnitX();
+  double radius_mm = 0;
+  double depth_mm = 0;
+};
 
 /// Options of the simulated scanner. Defaults model a four-tower booth.
 struct ScanSimOptions {
@@ -41,6 +54,8 @@ struct ScanSimOptions {
   bool floor_patch = false;             ///< add a patch of floor points around the feet:
                                         ///< a disc of radius 450 mm at z = 0 (plus range
                                         ///< noise), 5% as many points as the body
+  std::vector<SurfaceDimple> dimples{}; ///< the body's details the mesh does not hold
+                                        ///< (SynthesisResult::navel)
 };
 
 /// What the scanner did, beside the points.

@@ -57,6 +57,8 @@ constexpr double kShoulderForward = 0.5, kMinTrunkLever = 0.3;
 // How much shorter than its first guess the upper arm segment may become (arms
 // moved out up to 60 mm, see kArmRounds).
 constexpr double kMaxUpperArmShortening = 0.3;
+// The navel's dimple (SynthesisResult::navel).
+constexpr double kNavelRadiusMm = 14, kNavelDepthMm = 8;
 
 // Weight of a torso section's front share (af / (af + ab)) in its fit. A girth
 // beyond what the breadth and depth give is reached more cheaply by splitting the
@@ -972,6 +974,10 @@ SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& op
     solve(kArmRoundIterations);
   }
   res.model.landmarks = res.measured.landmarks;
+  // The navel: an adult's is some 15 mm across at half its depth (radius 14 mm
+  // to where it meets the belly) and 8 mm deep.
+  res.navel = {.centre = res.measured.landmarks.at("omphalion"), .normal = Vec3::UnitX(),
+               .radius_mm = kNavelRadiusMm, .depth_mm = kNavelDepthMm};
   return res;
 }
 

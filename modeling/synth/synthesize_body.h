@@ -14,6 +14,7 @@
 #include "modeling/body/measure.h"
 #include "modeling/core/feature_model.h"
 #include "modeling/synth/population.h"
+#include "modeling/synth/simulate_scan.h"
 
 namespace sartor::modeling {
 
@@ -42,6 +43,10 @@ struct SynthesisResult {
   double max_abs_error_mm = 0;
   std::string worst;                        ///< the target with the largest error
   int iterations = 0;
+  /// The navel, a dimple at the omphalion landmark (the front centre of the
+  /// omphalion ring) that the rings are too coarse to hold: pass it to
+  /// simulate_scan (ScanSimOptions::dimples) so a scan sees it.
+  SurfaceDimple navel;
   std::string brief_report() const;
 };
 

@@ -243,6 +243,7 @@ struct Body {
   double abduction_deg = 30;
   TriMesh mesh;
   Measurements truth;  // measure(model) of the synthesised model
+  SurfaceDimple navel; // the synthesised navel, which the scanner sees
   std::string error;   // synthesis failed: why
 };
 
@@ -255,6 +256,7 @@ Body make_body(const Person& person, double abduction_deg) {
     const SynthesisResult res = synthesize_body(person, {.arm_abduction_deg = abduction_deg});
     b.truth = measure(res.model).values;
     b.mesh = build_mesh(res.model);
+    b.navel = res.navel;
   } catch (const std::exception& e) {
     b.error = e.what();
   }
@@ -295,7 +297,9 @@ Outcome run_case(const Case& c) {
     return o;
   }
   try {
-    ScanSimResult scan = simulate_scan(c.body->mesh, c.scan, c.scan_seed);
+    ScanSimOptions scanner = c.scan;
+    scanner.dimples.push_back(c.body->navel);
+    ScanSimResult scan = simulate_scan(c.body->mesh, scanner, c.scan_seed);
     o.missed_area = scan.missed_area_fraction;
     o.holes_cut = cut_holes(scan.points, scan, c.body->mesh, c.hole_fraction,
                             derive(c.scan_seed, 77));
@@ -657,7 +661,7 @@ json timing(const Args& args) {
       return {{"error", body.error}};
     }
     const ScanSimResult scan =
-        simulate_scan(body.mesh, {.target_points = 400'000}, derive(args.seed, 98, i));
+        simulate_scan(body.mesh, {.target_points = 400'000, .dimples = {body.navel}}, derive(args.seed, 98, i));
     plys.push_back(args.out / fmt::format("timing_scan_400k_{}.ply", i));
     write_points_ply(plys.back(), scan.points, "bench_scan timing scan");
     fmt::print("scan {}: {} points ({} on the body), written to {}\n", i, scan.points.rows(), scan.body_points,

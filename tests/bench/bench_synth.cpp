@@ -153,7 +153,7 @@ int main(int argc, char** argv) {
       }
       if (i % 10 == 0) {  // scanning is the same work for every body: sample it
         t0 = std::chrono::steady_clock::now();
-        const auto scan = simulate_scan(mesh, {.target_points = points}, 1000 + i);
+        const auto scan = simulate_scan(mesh, {.target_points = points, .dimples = {res.navel}}, 1000 + i);
         t_scan.push_back(seconds_since(t0));
       }
       ++bodies;

@@ -71,6 +71,36 @@ TEST(SimulateScan, noiseless_points_lie_on_the_surface) {
   }
 }
 
+// A dimple on the sphere's +x side: noiseless points near its axis lie its
+// profile's depth inside the sphere (the rays from the towers meet its floor
+// and walls), points outside its radius on the sphere, and the rest of the
+// scan is unchanged.
+TEST(SimulateScan, a_dimple_lies_its_depth_under_the_surface) {
+  auto opts = body_only(200'000);
+  opts.range_noise_mm = 0;
+  const auto plain = simulate_scan(icosphere(kRadius, 6, kCentre), opts, 4);
+  const SurfaceDimple d{.centre = kCentre + Vec3(kRadius, 0, 0), .normal = Vec3::UnitX(),
+                        .radius_mm = 14, .depth_mm = 8};
+  opts.dimples = {d};
+  const auto dimpled = simulate_scan(icosphere(kRadius, 6, kCentre), opts, 4);
+  ASSERT_EQ(plain.points.rows(), dimpled.points.rows());
+  int in_floor = 0, moved_outside = 0;
+  for (Eigen::Index i = 0; i < dimpled.points.rows(); ++i) {
+    const Vec3 p = dimpled.points.row(i).transpose();
+    const Vec3 w = p - d.centre;
+    const double lateral = (w - w.dot(d.normal) * d.normal).norm();
+    const double sunk = kRadius - (p - kCentre).norm();
+    if (lateral < 3 && w.x() > -20) {
+      ++in_floor;
+      const double r2 = lateral * lateral / (d.radius_mm * d.radius_mm);
+      EXPECT_NEAR(sunk, d.depth_mm * (1 - r2) * (1 - r2), 0.5) << "at " << lateral << " mm from the axis";
+    }
+    if (lateral > d.radius_mm + 1 && (p - plain.points.row(i).transpose()).norm() > 1e-9) ++moved_outside;
+  }
+  EXPECT_GT(in_floor, 5);
+  EXPECT_EQ(moved_outside, 0);
+}
+
 TEST(SimulateScan, body_point_count_is_near_the_target) {
   for (std::size_t target : {20'000u, 100'000u, 400'000u}) {
     auto opts = body_only(target);
@@ -291,6 +321,11 @@ TEST(SimulateScan, rejects_invalid_options_and_meshes) {
   o = {};
   o.range_noise_mm = -1;
   EXPECT_EQ(message(o, sphere), "Violated constraint: ScanSimOptions::range_noise_mm >= 0");
+  o = {};
+  o.dimples = {{.centre = kCentre, .normal = Vec3(2, 0, 0), .radius_mm = 10, .depth_mm = 5}};
+  EXPECT_EQ(message(o, sphere), "Violated constraint: ScanSimOptions::dimples[].normal is a unit vector");
+  o.dimples = {{.centre = kCentre, .normal = Vec3::UnitX(), .radius_mm = 0, .depth_mm = 5}};
+  EXPECT_EQ(message(o, sphere), "Violated constraint: ScanSimOptions::dimples[].radius_mm > 0");
   o = {};
   o.grazing_limit_deg = 95;
   EXPECT_EQ(message(o, sphere), "Violated constraint: ScanSimOptions::grazing_limit_deg <= 90");
