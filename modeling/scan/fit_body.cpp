@@ -769,6 +769,30 @@ void Detector::run() {
     Contour c = contour_of(sq, B, false, std::max(3, int(sq.rows() / B / 4)));
     double lowest = 1e18, lowest_seen = 1e18;
     int j_low = -1;
+    // A seen sector that reaches more than 40 mm beyond the line between the
+    // nearest seen sectors either side is not the trunk: a few points of the
+    // thighs' inner sides, near the plane below the crotch, seen where the
+    // crotch itself was not. It is a hole. On sparse scans the thicker slab
+    // reaches them: at 200,000 points two bench men read their crotch 60 and
+    // 87 mm low (three points 116 mm under one's crotch made the only seen
+    // sector of the section's bottom, 90 mm beyond that line); 2 and 0 mm
+    // now. No 400,000-point bench body changes.
+    if (c.ok) {
+      const int nb = c.polar.bins();
+      std::vector<char> spike(std::size_t(nb), 0);
+      for (int j = 0; j < nb; ++j) {
+        if (!c.polar.seen[j]) continue;
+        int lo = 1, hi = 1;
+        while (lo < nb / 2 && !c.polar.seen[((j - lo) % nb + nb) % nb]) ++lo;
+        while (hi < nb / 2 && !c.polar.seen[(j + hi) % nb]) ++hi;
+        if (lo >= nb / 2 || hi >= nb / 2) continue;
+        const double r_lo = c.polar.r[((j - lo) % nb + nb) % nb], r_hi = c.polar.r[(j + hi) % nb];
+        spike[std::size_t(j)] = c.polar.r[j] > (hi * r_lo + lo * r_hi) / (lo + hi) + 40;
+      }
+      for (int j = 0; j < nb; ++j)
+        if (spike[std::size_t(j)]) c.polar.seen[j] = 0;
+      c.ok = fill_holes(c.polar);
+    }
     if (c.ok)
       for (int j = 0; j < c.polar.bins(); ++j) {
         const Vec2 p = c.polar.point(j);

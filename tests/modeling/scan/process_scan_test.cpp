@@ -454,6 +454,26 @@ const LandmarkReport* find_landmark(const ScanResult& r, const std::string& name
   return nullptr;
 }
 
+// Two men of the bench's first hundred scanned at 200,000 points, populate's
+// density: the scanner saw none of the bottom of their mid-sagittal section
+// but a few points of the thighs' inner sides near the plane (the slab is
+// thicker on a sparse scan), one sector 116 mm under one man's crotch. That
+// sector, alone among unseen ones, was taken for the section's bottom: the
+// crotch read 60 and 87 mm low, and synthesis built the hip 160 mm high and
+// the waist 303 mm low on them. A lone or spiking sector is now a hole.
+TEST(ProcessScan, a_lone_sector_below_the_crotch_is_a_hole) {
+  for (int i : {43, 83}) {
+    SCOPED_TRACE(i);
+    BenchBody b;
+    ASSERT_NO_THROW(b = bench_body(1, i, {.target_points = 200'000}));
+    const auto& t = b.truth.measured.values;
+    auto& m = b.r.measured.values;
+    EXPECT_NEAR(m["crotch_height"], t["crotch_height"], 8);
+    EXPECT_NEAR(m["hip_height"], t["hip_height"], 8);
+    EXPECT_NEAR(m["waist_height"], t["waist_height"], 15);
+  }
+}
+
 // The thighs' inner sides stand under an intact crotch. Where the 35 mm under
 // the crotch found hold none of their points, the crotch is flagged as
 // unconfirmed: over a hole of 120 mm about this man's crotch it was found 82 mm
