@@ -769,9 +769,10 @@ void Detector::run() {
     Contour c = contour_of(sq, B, false, std::max(3, int(sq.rows() / B / 4)));
     double lowest = 1e18, lowest_seen = 1e18;
     int j_low = -1;
-    // A seen sector that reaches more than 40 mm beyond the line between the
-    // nearest seen sectors either side is not the trunk: a few points of the
-    // thighs' inner sides, near the plane below the crotch, seen where the
+    // A seen sector pointing down from the section's centre whose radius
+    // exceeds by more than 40 mm the radius interpolated (in angle) between
+    // the nearest seen sectors either side is not the trunk: a few points of
+    // the thighs' inner sides, near the plane below the crotch, seen where the
     // crotch itself was not. It is a hole. On sparse scans the thicker slab
     // reaches them: at 200,000 points two bench men read their crotch 60 and
     // 87 mm low (three points 116 mm under one's crotch made the only seen
@@ -782,6 +783,8 @@ void Detector::run() {
       std::vector<char> spike(std::size_t(nb), 0);
       for (int j = 0; j < nb; ++j) {
         if (!c.polar.seen[j]) continue;
+        const Vec2 dir = c.polar.point(j).normalized();
+        if ((dir.x() * pl.u + dir.y() * pl.v).z() > -0.5) continue;  // not within 60 degrees of down
         int lo = 1, hi = 1;
         while (lo < nb / 2 && !c.polar.seen[((j - lo) % nb + nb) % nb]) ++lo;
         while (hi < nb / 2 && !c.polar.seen[(j + hi) % nb]) ++hi;
@@ -1617,9 +1620,11 @@ void Detector::run() {
   {
     std::vector<double> zz, fx;
     // Rule 4 looks at the front near the centre line, in columns 4 mm apart
-    // out to 24 mm either side of the mid-sagittal plane (the orientation's yaw
-    // may miss the navel by a few degrees), each the median x of the front's
-    // points within 6 mm of it. The polar contour's front will not do: it is a
+    // out to 24 mm either side of the mid-sagittal plane, each the median x of
+    // the front's points within 6 mm of it (on a sparse scan wider, and the
+    // rule then weaker). Pits are looked for in the columns within 12 mm of
+    // the plane (the orientation's yaw may miss the navel by a few degrees),
+    // the outer ones are their lateral neighbours. The polar contour's front will not do: it is a
     // sector's inner-band median over 10 mm of a belly, which halves a navel's
     // depth.
     constexpr int kColumns = 13;

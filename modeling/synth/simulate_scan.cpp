@@ -701,6 +701,7 @@ void validate(const TriMesh& body, const ScanSimOptions& o) {
     check(d.normal.allFinite() && std::abs(d.normal.norm() - 1) < 1e-6, "dimples[].normal is a unit vector");
     check(std::isfinite(d.radius_mm) && d.radius_mm > 0, "dimples[].radius_mm > 0");
     check(std::isfinite(d.depth_mm) && d.depth_mm >= 0, "dimples[].depth_mm >= 0");
+    check(d.depth_mm <= d.radius_mm, "dimples[].depth_mm <= radius_mm");
   }
 
   if (body.faces.rows() == 0 || body.vertices.rows() == 0)

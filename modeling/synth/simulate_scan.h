@@ -24,7 +24,8 @@ namespace sartor::modeling {
 /// the feature model's rings lie 30-50 mm apart there and its samples 14 mm):
 /// rays that hit the mesh within radius_mm of the axis through `centre` along
 /// `normal` (outward, unit) reach depth_mm (1 - (r / radius_mm)^2)^2 deeper along
-/// the normal, r the distance from the axis. In the body's frame, before the pose.
+/// the normal, r the distance from the axis (depth_mm at most radius_mm). In the
+/// body's frame, before the pose.
 struct SurfaceDimple {
   Vec3 centre = Vec3::Zero();
   Vec3 normal = Vec3::UnitX();

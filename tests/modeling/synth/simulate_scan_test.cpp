@@ -326,6 +326,8 @@ TEST(SimulateScan, rejects_invalid_options_and_meshes) {
   EXPECT_EQ(message(o, sphere), "Violated constraint: ScanSimOptions::dimples[].normal is a unit vector");
   o.dimples = {{.centre = kCentre, .normal = Vec3::UnitX(), .radius_mm = 0, .depth_mm = 5}};
   EXPECT_EQ(message(o, sphere), "Violated constraint: ScanSimOptions::dimples[].radius_mm > 0");
+  o.dimples = {{.centre = kCentre, .normal = Vec3::UnitX(), .radius_mm = 10, .depth_mm = 11}};
+  EXPECT_EQ(message(o, sphere), "Violated constraint: ScanSimOptions::dimples[].depth_mm <= radius_mm");
   o = {};
   o.grazing_limit_deg = 95;
   EXPECT_EQ(message(o, sphere), "Violated constraint: ScanSimOptions::grazing_limit_deg <= 90");
