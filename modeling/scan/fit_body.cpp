@@ -1623,10 +1623,10 @@ void Detector::run() {
     // out to 24 mm either side of the mid-sagittal plane, each the median x of
     // the front's points within 6 mm of it (on a sparse scan wider, and the
     // rule then weaker). Pits are looked for in the columns within 12 mm of
-    // the plane (the orientation's yaw may miss the navel by a few degrees),
-    // the outer ones are their lateral neighbours. The polar contour's front will not do: it is a
-    // sector's inner-band median over 10 mm of a belly, which halves a navel's
-    // depth.
+    // the plane (the orientation's yaw may miss the navel by a few degrees);
+    // the outer ones are their lateral neighbours. The polar contour's front
+    // will not do: it is a sector's inner-band median over 10 mm of a belly,
+    // which halves a navel's depth.
     constexpr int kColumns = 13;
     const double line_half = 2.0 * C.sparsity(), line_band = 6.0 * C.sparsity();
     std::vector<std::array<double, kColumns>> cols;
