@@ -26,6 +26,9 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // The lowest crotch height taken, as a share of the height.
 constexpr double kMinCrotchShare = 0.38;
 constexpr double kDefaultCrotchShare = 0.481;
+// The hip (buttock) level when no rule finds it (§8): ANSUR II's mean buttock
+// height over stature, both sexes weighted by their numbers.
+constexpr double kDefaultHipShare = 0.508;
 
 // ---- the cloud, bucketed by height --------------------------------------------
 
@@ -792,6 +795,37 @@ void Detector::run() {
         const double r_lo = c.polar.r[((j - lo) % nb + nb) % nb], r_hi = c.polar.r[(j + hi) % nb];
         spike[std::size_t(j)] = c.polar.r[j] > (hi * r_lo + lo * r_hi) / (lo + hi) + 40;
       }
+      // An isolated run of up to three seen sectors pointing down, with four or
+      // more holes on either side, is the same when each of its sectors stands
+      // more than 15 mm beyond the radius interpolated across the run: the
+      // scanner saw none of the section's bottom but a few points of the thighs
+      // under the crotch. (A crotch seen alone lies inside that line: the trunk's
+      // bottom is nearer the centre than its front and back.) A bench man whose
+      // body synthesis had built a little differently read his crotch 129 mm low
+      // on two such sectors, 19 and 39 mm beyond the line; 5 mm off with this.
+      constexpr int kIsolatedGap = 4;
+      auto seen_at = [&](int k) { return bool(c.polar.seen[((k % nb) + nb) % nb]); };
+      for (int j = 0; j < nb; ++j) {
+        if (!seen_at(j) || seen_at(j - 1)) continue;  // j starts a run
+        int len = 1;
+        while (len <= 3 && seen_at(j + len)) ++len;
+        if (len > 3) continue;
+        int lo = 1, hi = 0;
+        while (lo < nb / 2 && !seen_at(j - lo)) ++lo;
+        while (len + hi < nb / 2 && !seen_at(j + len + hi)) ++hi;
+        if (lo - 1 < kIsolatedGap || hi < kIsolatedGap || lo >= nb / 2 || len + hi >= nb / 2) continue;
+        const double r_lo = c.polar.r[((j - lo) % nb + nb) % nb], r_hi = c.polar.r[(j + len + hi) % nb];
+        bool all = true;
+        for (int i = 0; i < len && all; ++i) {
+          const int k = (j + i) % nb;
+          const Vec2 dir = c.polar.point(k).normalized();
+          const double a = lo + i, b = len - i + hi;  // sectors to either bound
+          all = (dir.x() * pl.u + dir.y() * pl.v).z() <= -0.5 &&
+                c.polar.r[k] > (b * r_lo + a * r_hi) / (a + b) + 15;
+        }
+        if (all)
+          for (int i = 0; i < len; ++i) spike[std::size_t((j + i) % nb)] = 1;
+      }
       for (int j = 0; j < nb; ++j)
         if (spike[std::size_t(j)]) c.polar.seen[j] = 0;
       c.ok = fill_holes(c.polar);
@@ -1022,10 +1056,16 @@ void Detector::run() {
     torso.push_back({z, c.girth(), c.extent_v(), c.extent_u(), f, b});
   }
   if (torso.size() < 20) throw InvalidInputError("too little torso between the crotch and the armpits");
+  // The torso's slice at z; where the scan holds no contour there (a sparse
+  // scan's gap), the profile's nearest level stands in for it.
   auto level_at = [&](double z) -> Level {
     double f = 0, b = 0;
     const Contour c = torso_slice(z, 2.0, &f, &b);
-    return {z, c.girth(), c.extent_v(), c.extent_u(), f, b};
+    if (c.ok) return {z, c.girth(), c.extent_v(), c.extent_u(), f, b};
+    const auto nearest = std::min_element(torso.begin(), torso.end(), [&](const Level& a, const Level& b) {
+      return std::abs(a.z - z) < std::abs(b.z - z);
+    });
+    return {z, nearest->girth, nearest->breadth, nearest->depth, nearest->front, nearest->back};
   };
 
   // Bust (bust point level): the largest torso girth in the 12% of stature below
@@ -1111,6 +1151,7 @@ void Detector::run() {
   }
   // Hip: the greatest posterior protrusion of the buttocks above the crotch.
   double z_hip = kNaN;
+  bool hip_fb = false;
   {
     // Going up from the crotch, the back recedes into the lumbar hollow, then
     // comes out again over the ribs and shoulder blades (further than flat
@@ -1137,12 +1178,19 @@ void Detector::run() {
       if (l.z <= std::min(hollow_z, zc + 0.16 * H) && std::abs(l.z - z_strict) <= 0.02 * H && l.back < back + 1 &&
           l.girth > fullest)
         fullest = l.girth, z_hip = l.z;
+    // No profile level below the lumbar hollow (a sparse scan whose lower trunk
+    // gave no contours): the §8 default, ANSUR II's mean buttock height (men
+    // 50.6% of stature, women 51.2%, sd 1.6%).
+    hip_fb = !std::isfinite(z_hip);
+    if (hip_fb) z_hip = kDefaultHipShare * H;
     const Level l = level_at(z_hip);
     V["hip_height"] = z_hip;
     V["hip_girth"] = l.girth;
     V["hip_breadth"] = l.breadth;
     V["hip_depth"] = l.depth;
-    landmark("hip", z_hip, false, "greatest posterior protrusion above the crotch");
+    landmark("hip", z_hip, hip_fb,
+             hip_fb ? "§8 default: 50.8% of stature (no torso profile below the lumbar hollow)"
+                    : "greatest posterior protrusion above the crotch");
   }
   // Natural waist: the smallest torso girth between the hip and the bust.
   double z_waist = kNaN;
