@@ -783,17 +783,35 @@ void Detector::run() {
     // now. No 400,000-point bench body changes.
     if (c.ok) {
       const int nb = c.polar.bins();
+      auto wrap = [&](int k) { return (k % nb + nb) % nb; };
+      auto seen_at = [&](int k) { return c.polar.seen[wrap(k)] != 0; };
+      auto points_down = [&](int k) {  // within 60 degrees of down
+        const Vec2 dir = c.polar.point(wrap(k)).normalized();
+        return (dir.x() * pl.u + dir.y() * pl.v).z() <= -0.5;
+      };
+      // The run of `len` sectors from j: the nearest seen sectors before it
+      // (lo sectors before j) and after it (hi sectors after its last), both
+      // less than half the section from j; false when there are none.
+      struct Bounds {
+        int lo = 1, hi = 1;
+        double r_lo = 0, r_hi = 0;
+        // The radius interpolated (in angle) at the run's sector j + i.
+        double line_at(int i, int len) const {
+          const double a = lo + i, b = len - 1 - i + hi;
+          return (b * r_lo + a * r_hi) / (a + b);
+        }
+      };
+      auto bounds = [&](int j, int len, Bounds& b) {
+        while (b.lo < nb / 2 && !seen_at(j - b.lo)) ++b.lo;
+        while (len - 1 + b.hi < nb / 2 && !seen_at(j + len - 1 + b.hi)) ++b.hi;
+        if (b.lo >= nb / 2 || len - 1 + b.hi >= nb / 2) return false;
+        b.r_lo = c.polar.r[wrap(j - b.lo)], b.r_hi = c.polar.r[wrap(j + len - 1 + b.hi)];
+        return true;
+      };
       std::vector<char> spike(std::size_t(nb), 0);
       for (int j = 0; j < nb; ++j) {
-        if (!c.polar.seen[j]) continue;
-        const Vec2 dir = c.polar.point(j).normalized();
-        if ((dir.x() * pl.u + dir.y() * pl.v).z() > -0.5) continue;  // not within 60 degrees of down
-        int lo = 1, hi = 1;
-        while (lo < nb / 2 && !c.polar.seen[((j - lo) % nb + nb) % nb]) ++lo;
-        while (hi < nb / 2 && !c.polar.seen[(j + hi) % nb]) ++hi;
-        if (lo >= nb / 2 || hi >= nb / 2) continue;
-        const double r_lo = c.polar.r[((j - lo) % nb + nb) % nb], r_hi = c.polar.r[(j + hi) % nb];
-        spike[std::size_t(j)] = c.polar.r[j] > (hi * r_lo + lo * r_hi) / (lo + hi) + 40;
+        Bounds b;
+        if (seen_at(j) && points_down(j) && bounds(j, 1, b)) spike[std::size_t(j)] = c.polar.r[j] > b.line_at(0, 1) + 40;
       }
       // An isolated run of up to three seen sectors pointing down, with four or
       // more holes on either side, is the same when each of its sectors stands
@@ -804,27 +822,17 @@ void Detector::run() {
       // body synthesis had built a little differently read his crotch 129 mm low
       // on two such sectors, 19 and 39 mm beyond the line; 5 mm off with this.
       constexpr int kIsolatedGap = 4;
-      auto seen_at = [&](int k) { return bool(c.polar.seen[((k % nb) + nb) % nb]); };
       for (int j = 0; j < nb; ++j) {
         if (!seen_at(j) || seen_at(j - 1)) continue;  // j starts a run
         int len = 1;
         while (len <= 3 && seen_at(j + len)) ++len;
-        if (len > 3) continue;
-        int lo = 1, hi = 0;
-        while (lo < nb / 2 && !seen_at(j - lo)) ++lo;
-        while (len + hi < nb / 2 && !seen_at(j + len + hi)) ++hi;
-        if (lo - 1 < kIsolatedGap || hi < kIsolatedGap || lo >= nb / 2 || len + hi >= nb / 2) continue;
-        const double r_lo = c.polar.r[((j - lo) % nb + nb) % nb], r_hi = c.polar.r[(j + len + hi) % nb];
+        Bounds b;
+        if (len > 3 || !bounds(j, len, b) || b.lo - 1 < kIsolatedGap || b.hi - 1 < kIsolatedGap) continue;
         bool all = true;
-        for (int i = 0; i < len && all; ++i) {
-          const int k = (j + i) % nb;
-          const Vec2 dir = c.polar.point(k).normalized();
-          const double a = lo + i, b = len - i + hi;  // sectors to either bound
-          all = (dir.x() * pl.u + dir.y() * pl.v).z() <= -0.5 &&
-                c.polar.r[k] > (b * r_lo + a * r_hi) / (a + b) + 15;
-        }
+        for (int i = 0; i < len && all; ++i)
+          all = points_down(j + i) && c.polar.r[wrap(j + i)] > b.line_at(i, len) + 15;
         if (all)
-          for (int i = 0; i < len; ++i) spike[std::size_t((j + i) % nb)] = 1;
+          for (int i = 0; i < len; ++i) spike[std::size_t(wrap(j + i))] = 1;
       }
       for (int j = 0; j < nb; ++j)
         if (spike[std::size_t(j)]) c.polar.seen[j] = 0;
@@ -1151,7 +1159,6 @@ void Detector::run() {
   }
   // Hip: the greatest posterior protrusion of the buttocks above the crotch.
   double z_hip = kNaN;
-  bool hip_fb = false;
   {
     // Going up from the crotch, the back recedes into the lumbar hollow, then
     // comes out again over the ribs and shoulder blades (further than flat
@@ -1181,7 +1188,7 @@ void Detector::run() {
     // No profile level below the lumbar hollow (a sparse scan whose lower trunk
     // gave no contours): the §8 default, ANSUR II's mean buttock height (men
     // 50.6% of stature, women 51.2%, sd 1.6%).
-    hip_fb = !std::isfinite(z_hip);
+    const bool hip_fb = !std::isfinite(z_hip);
     if (hip_fb) z_hip = kDefaultHipShare * H;
     const Level l = level_at(z_hip);
     V["hip_height"] = z_hip;
