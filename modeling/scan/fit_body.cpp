@@ -481,15 +481,28 @@ double crease_level(std::vector<std::vector<double>>& bins, double wall_top) {
   return crease;
 }
 
+// Axilla height from stature and crotch height, least squares over ANSUR II's
+// two training files (4,855 subjects, both sexes): -7.09 mm + 0.6241 stature +
+// 0.2869 crotch height, residual sd 14.2 mm.
+constexpr double kAxillaFromStature[3] = {-7.0911, 0.6241, 0.2869};
+constexpr double kAxillaPriorSd = 14.2;
+// Armpits this far apart in height are not both right (§6 rule 3 traced on the
+// bench's synthetic scans: a side is off by 15-45 mm on about 10 of 100).
+constexpr double kArmpitDisagreement = 15;
+
 // ---- the detector ---------------------------------------------------------------
 
 // The gap between a hanging arm and the torso closes upwards as a wedge whose
 // apex is the armpit crease; the points show it open only while it is wider than
 // their spacing, so it seems to close below the crease, the more so the closer
 // the arm hangs. The rest of the rise: the width's straight-line trend over the
-// last 15 mm the gap was followed, carried on to zero (at most 10 mm: further
-// is a gap that was never a wedge; 0 when the gap does not narrow).
-double wedge_rest(const std::vector<Vec2>& narrowing, double top) {
+// last 15 mm the gap was followed, carried on to zero. A sparse scan's gap
+// closes wider (at 2.5 times the points' spacing), so its rest is longer in
+// proportion. Over 10 mm times that spacing is a gap that was never a wedge
+// (one whose width is the points' spacing, or a hole narrowing slowly), and 0,
+// as when the gap does not narrow: taking 10 mm there put 7 armpits of the
+// bench's 200 sides 10-20 mm high.
+double wedge_rest(const std::vector<Vec2>& narrowing, double top, double sparsity) {
   double n = 0, sz = 0, sw = 0, szz = 0, szw = 0;
   for (const Vec2& p : narrowing) {
     if (p.x() < top - 15) continue;
@@ -501,7 +514,8 @@ double wedge_rest(const std::vector<Vec2>& narrowing, double top) {
   const double slope = (szw - sz * sw / n) / v;  // width per mm of height
   if (slope > -0.05) return 0;
   const double w_top = (sw - slope * sz) / n + slope * top;
-  return std::clamp(-w_top / slope, 0.0, 10.0);
+  const double rest = std::max(0.0, -w_top / slope);
+  return rest <= 10 * sparsity ? rest : 0.0;
 }
 
 struct ArmAxis {
@@ -989,17 +1003,25 @@ void Detector::run() {
     double zs[2];
     for (int s = 0; s < 2; ++s) {
       const double sy = s == 0 ? 1 : -1;
-      // The gap just below the separation level: torso side and arm side.
-      const double z0 = arm[s].z_sep - 4;
-      const Slab q = slab(C, horizontal(z0), 2.0, 0.6 * H);
-      const auto comps = components(q, 6 * C.cell_scale());
+      // The gap just below the separation level: torso side and arm side. A
+      // slab there may join them (a few points bridge a narrow gap) or show
+      // only a scrap beside the torso: the start steps down, 2 mm at a time,
+      // to the first slab where an arm lies apart, outside the torso.
+      double z0 = arm[s].z_sep - 4;
       double torso_side = 0, arm_side = 1e18, ax0 = 0, ax1 = 0;
-      for (const auto& c : comps) {
-        if (int(c.members.size()) < C.fewest(10)) continue;
-        const double y = sy * c.centroid.y();
-        const double inner = sy > 0 ? c.lo.y() : -c.hi.y(), outer = sy > 0 ? c.hi.y() : -c.lo.y();
-        if (std::abs(c.centroid.y()) < 0.09 * H) torso_side = std::max(torso_side, outer);
-        else if (y > 0 && inner < arm_side) arm_side = inner, ax0 = c.lo.x(), ax1 = c.hi.x();
+      for (int k = 0; k <= 10; ++k, z0 -= 2) {
+        const Slab q = slab(C, horizontal(z0), 2.0, 0.6 * H);
+        const auto comps = components(q, 6 * C.cell_scale());
+        torso_side = 0, arm_side = 1e18;
+        for (const auto& c : comps) {
+          if (int(c.members.size()) < C.fewest(10)) continue;
+          const double y = sy * c.centroid.y();
+          const double inner = sy > 0 ? c.lo.y() : -c.hi.y(), outer = sy > 0 ? c.hi.y() : -c.lo.y();
+          if (std::abs(c.centroid.y()) < 0.09 * H) torso_side = std::max(torso_side, outer);
+          else if (y > 0 && inner < arm_side) arm_side = inner, ax0 = c.lo.x(), ax1 = c.hi.x();
+        }
+        if (arm_side < 1e17 && arm_side > torso_side) break;
+        if (k == 10) z0 = arm[s].z_sep - 4;  // none: the gap is not followed
       }
       // Follow the gap up, 1 mm at a time, in front of the arm's extent, until
       // it closes.
@@ -1011,12 +1033,32 @@ void Detector::run() {
       if (arm_side < 1e17 && arm_side > torso_side) {
         double g0 = torso_side, g1 = arm_side, width = arm_side - torso_side;
         int wider = 0;
+        std::vector<double> counts;  // points in the band, the first steps'
         for (double z = z0; z < z0 + 0.08 * H; z += 1) {
           std::vector<double> ys;
           C.for_z(z - sparsity, z + sparsity, [&](int i) {
             const double y = sy * P(i, 1);
             if (P(i, 0) >= ax0 && P(i, 0) <= ax1 && y > g0 - 25 && y < g1 + 25) ys.push_back(y);
           });
+          // The band's points fall to under 40% of the first five steps'
+          // (median): the gap has run up into the vault, which the scanner
+          // does not see, and its width is the points' spacing from here on.
+          if (counts.size() == 5) {
+            std::nth_element(counts.begin(), counts.begin() + 2, counts.end());
+            counts.push_back(counts[2]);
+          } else if (counts.size() < 5) {
+            counts.push_back(double(ys.size()));
+          }
+          if (counts.size() == 6 && double(ys.size()) < 0.4 * counts[5]) {
+            apex = z;
+            break;
+          }
+          // A wall the band does not see (the torso's side under the arm is
+          // often unseen) keeps where it was: no points there is no closing.
+          const bool seen_lo = std::any_of(ys.begin(), ys.end(), [&](double y) { return y <= g0 + 3; });
+          const bool seen_hi = std::any_of(ys.begin(), ys.end(), [&](double y) { return y >= g1 - 3; });
+          if (!seen_lo) ys.push_back(g0);
+          if (!seen_hi) ys.push_back(g1);
           std::sort(ys.begin(), ys.end());
           double best = 0, b0 = 0, b1 = 0;
           for (std::size_t k = 1; k < ys.size(); ++k) {
@@ -1042,13 +1084,35 @@ void Detector::run() {
         }
         if (!narrowing.empty()) crease_y[s] = 0.5 * (g0 + g1);
       }
-      zs[s] = apex + wedge_rest(narrowing, apex);
+      zs[s] = apex + wedge_rest(narrowing, apex, sparsity);
     }
-    z_ax = 0.5 * (zs[0] + zs[1]);
+    // The two sides disagree by more than 15 mm: one gap was followed over
+    // the vault's sparse points, or lost under a fold, and the scan cannot
+    // tell which. Each side is weighted by its fuzzy closeness to the armpit
+    // that stature and crotch height give (§8; ANSUR II, both sexes: a
+    // Gaussian membership of the regression's residual sd, 14.2 mm), so a side
+    // far from it counts little, and two sides equally far count alike.
+    const double z_prior = kAxillaFromStature[0] + kAxillaFromStature[1] * H + kAxillaFromStature[2] * zc;
+    double w[2] = {0.5, 0.5};
+    const bool disagree = std::abs(zs[0] - zs[1]) > kArmpitDisagreement;
+    if (disagree) {
+      double m[2];
+      for (int s = 0; s < 2; ++s) m[s] = std::exp(-0.5 * std::pow((zs[s] - z_prior) / kAxillaPriorSd, 2));
+      // Both far beyond the prior (under e^-50 each): alike.
+      const double sum = m[0] + m[1];
+      if (sum > 1e-300) w[0] = m[0] / sum, w[1] = m[1] / sum;
+    }
+    z_ax = w[0] * zs[0] + w[1] * zs[1];
     z_ax_low = std::min(zs[0], zs[1]);
     V["axilla_height"] = z_ax;
-    landmark("armpit_left", zs[0], false, "§6 rule 3: top of the gap between arm and torso");
-    landmark("armpit_right", zs[1], false, "§6 rule 3: top of the gap between arm and torso");
+    for (int s = 0; s < 2; ++s) {
+      const std::string rule =
+          !disagree ? "§6 rule 3: top of the gap between arm and torso"
+                    : fmt::format("§6 rule 3, weighted {:.2f}: the sides disagree by {:.0f} mm; weights by nearness "
+                                  "to the §8 proportion from stature and crotch height ({:.0f} mm)",
+                                  w[s], std::abs(zs[0] - zs[1]), z_prior);
+      landmark(s == 0 ? "armpit_left" : "armpit_right", zs[s], false, rule);
+    }
     if (!(z_ax > zc + 0.15 * H)) throw InvalidInputError("the armpits lie too close to the crotch: no human proportions");
   }
 

@@ -389,6 +389,60 @@ TEST(ProcessScan, sides_hidden_under_the_arms_keep_the_bust_breadth) {
   expect_bench_bodies_near({31, 57}, {{"bust_breadth", 6}});
 }
 
+// Each armpit's height as the report gives it (left, right), and whether its
+// rule says it was weighted (the sides disagree).
+struct Armpits {
+  double z[2] = {NAN, NAN};
+  bool weighted[2] = {false, false};
+};
+Armpits armpits_of(const ScanResult& r) {
+  Armpits a;
+  for (const LandmarkReport& l : r.report.landmarks)
+    for (int s = 0; s < 2; ++s)
+      if (l.name == (s == 0 ? "armpit_left" : "armpit_right")) {
+        a.z[s] = l.value_mm;
+        a.weighted[s] = l.rule.find("weighted") != std::string::npos;
+      }
+  return a;
+}
+
+// Bodies of the bench's first draw whose armpit gap (§6 rule 3) was lost
+// early on a side: a slab at the start that joined the arm to the torso (7),
+// a scrap beside the torso taken for the arm (47), the torso's wall under the
+// arm unseen for a step, which read as the gap closing (69, 77). Those sides
+// read 12-31 mm low; now every side of the four is within 6 mm.
+TEST(ProcessScan, each_armpits_gap_is_followed_past_an_unseen_wall_or_a_joined_start) {
+  for (int i : {7, 47, 69, 77}) {
+    SCOPED_TRACE(i);
+    BenchBody b;
+    ASSERT_NO_THROW(b = bench_body(1, i));
+    const Armpits a = armpits_of(b.r);
+    for (int s = 0; s < 2; ++s) {
+      EXPECT_NEAR(a.z[s], b.truth.measured.values["axilla_height"], 8) << b.person.id << " side " << s;
+      EXPECT_FALSE(a.weighted[s]);
+    }
+  }
+}
+
+// Two bodies whose sides disagree: one gap followed 45 mm up over the vault's
+// sparse points (29, right), one lost 18 mm low under a fold (31, left). Each
+// side is weighted by its nearness to the height stature and crotch height
+// give (§8), and the report says so; the mean of both read +26 and -9 mm.
+TEST(ProcessScan, armpits_that_disagree_are_weighted_by_the_proportion) {
+  for (auto [i, off] : {std::pair{29, 1}, std::pair{31, 0}}) {
+    SCOPED_TRACE(i);
+    BenchBody b;
+    ASSERT_NO_THROW(b = bench_body(1, i));
+    const Armpits a = armpits_of(b.r);
+    const double z = b.r.measured.values["axilla_height"];
+    EXPECT_GT(std::abs(a.z[0] - a.z[1]), 15);
+    EXPECT_TRUE(a.weighted[0] && a.weighted[1]);
+    // Nearly all the weight on the side that is right.
+    EXPECT_LT(std::abs(z - a.z[1 - off]), 0.2 * std::abs(a.z[off] - a.z[1 - off]));
+    EXPECT_NEAR(z, b.truth.measured.values["axilla_height"], 8);
+  }
+}
+
 // Two scans of bench_scan's hole sweep (`--sweeps all`, 80 mm patches cut
 // about random points of the body) that were refused: a patch by the crotch
 // whose filled contour sagged between the thighs (the crotch found at 31% of
