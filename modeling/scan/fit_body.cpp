@@ -1007,9 +1007,9 @@ void Detector::run() {
       // slab there may join them (a few points bridge a narrow gap) or show
       // only a scrap beside the torso: the start steps down, 2 mm at a time,
       // to the first slab where an arm lies apart, outside the torso.
-      double z0 = arm[s].z_sep - 4;
-      double torso_side = 0, arm_side = 1e18, ax0 = 0, ax1 = 0;
-      for (int k = 0; k <= 10; ++k, z0 -= 2) {
+      double z0 = kNaN, torso_side = 0, arm_side = 1e18, ax0 = 0, ax1 = 0;
+      for (int k = 0;; ++k) {
+        z0 = arm[s].z_sep - 4 - 2 * k;
         const Slab q = slab(C, horizontal(z0), 2.0, 0.6 * H);
         const auto comps = components(q, 6 * C.cell_scale());
         torso_side = 0, arm_side = 1e18;
@@ -1021,7 +1021,10 @@ void Detector::run() {
           else if (y > 0 && inner < arm_side) arm_side = inner, ax0 = c.lo.x(), ax1 = c.hi.x();
         }
         if (arm_side < 1e17 && arm_side > torso_side) break;
-        if (k == 10) z0 = arm[s].z_sep - 4;  // none: the gap is not followed
+        if (k == 10) {  // none within 20 mm: the gap is not followed
+          z0 = arm[s].z_sep - 4;
+          break;
+        }
       }
       // Follow the gap up, 1 mm at a time, in front of the arm's extent, until
       // it closes.
