@@ -1036,7 +1036,8 @@ void Detector::run() {
       if (arm_side < 1e17 && arm_side > torso_side) {
         double g0 = torso_side, g1 = arm_side, width = arm_side - torso_side;
         int wider = 0;
-        std::vector<double> counts;  // points in the band, the first steps'
+        std::vector<double> first;  // points in the band at the first five steps
+        double usual = kNaN;        // their median
         for (double z = z0; z < z0 + 0.08 * H; z += 1) {
           std::vector<double> ys;
           C.for_z(z - sparsity, z + sparsity, [&](int i) {
@@ -1046,13 +1047,13 @@ void Detector::run() {
           // The band's points fall to under 40% of the first five steps'
           // (median): the gap has run up into the vault, which the scanner
           // does not see, and its width is the points' spacing from here on.
-          if (counts.size() == 5) {
-            std::nth_element(counts.begin(), counts.begin() + 2, counts.end());
-            counts.push_back(counts[2]);
-          } else if (counts.size() < 5) {
-            counts.push_back(double(ys.size()));
-          }
-          if (counts.size() == 6 && double(ys.size()) < 0.4 * counts[5]) {
+          if (first.size() < 5) {
+            first.push_back(double(ys.size()));
+            if (first.size() == 5) {
+              std::nth_element(first.begin(), first.begin() + 2, first.end());
+              usual = first[2];
+            }
+          } else if (double(ys.size()) < 0.4 * usual) {
             apex = z;
             break;
           }
@@ -1101,7 +1102,7 @@ void Detector::run() {
     if (disagree) {
       double m[2];
       for (int s = 0; s < 2; ++s) m[s] = std::exp(-0.5 * std::pow((zs[s] - z_prior) / kAxillaPriorSd, 2));
-      // Both far beyond the prior (under e^-50 each): alike.
+      // Both so far from the prior that their memberships underflow: alike.
       const double sum = m[0] + m[1];
       if (sum > 1e-300) w[0] = m[0] / sum, w[1] = m[1] / sum;
     }
