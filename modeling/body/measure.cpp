@@ -230,6 +230,41 @@ double vertical_tape(const BodyRings& R, const Vec3& shoulder, const Vec3& bust,
          plane_tape(R, crotch, buttock, -1) + plane_tape(R, buttock, shoulder, -1);
 }
 
+// The bust point of one side (dir +1 left, -1 right): the most prominent point of
+// the bust ring's front between the centre line and the side. The ring's vertices
+// lie some 15 mm apart, so the point is sought on the Catmull-Rom curve through
+// them, kBustSubsteps times finer, and taken as a soft maximum: the mean of the
+// curve's points weighted by exp((x - x_max) / kBustSoftMm). On a rounded breast
+// that is its apex; on a flat front (a man's chest, an obese torso) it is the
+// middle of the flat, and it moves continuously with the shape instead of jumping
+// a vertex when two of them trade places. Returns (column, point); the column is
+// fractional, counted like the ring's vertices.
+constexpr int kBustSubsteps = 8;
+constexpr double kBustSoftMm = 1.5;
+std::pair<double, Vec3> bust_point(const Ctx& c, int ring, int dir) {
+  const int S = c.S;
+  auto vertex = [&](int k) { return c.torso_pt(ring, dir > 0 ? k : S - k); };
+  // The curve at column u of this side, 1 <= u <= S/4 - 1.
+  auto curve = [&](double u) {
+    const int k = std::min(int(std::floor(u)), S / 4 - 2);
+    const double t = u - k, t2 = t * t, t3 = t2 * t;
+    const Vec3 p0 = vertex(k - 1), p1 = vertex(k), p2 = vertex(k + 1), p3 = vertex(k + 2);
+    return Vec3(0.5 * ((2 * p1) + (p2 - p0) * t + (2 * p0 - 5 * p1 + 4 * p2 - p3) * t2 +
+                       (3 * p1 - p0 - 3 * p2 + p3) * t3));
+  };
+  const int n = (S / 4 - 2) * kBustSubsteps;
+  std::vector<double> x(n + 1);
+  for (int i = 0; i <= n; ++i) x[i] = curve(1 + double(i) / kBustSubsteps).x();
+  const double x_max = *std::max_element(x.begin(), x.end());
+  double w_sum = 0, u_sum = 0;
+  for (int i = 0; i <= n; ++i) {
+    const double w = std::exp((x[i] - x_max) / kBustSoftMm);
+    w_sum += w, u_sum += w * (1 + double(i) / kBustSubsteps);
+  }
+  const double u = u_sum / w_sum;
+  return {dir > 0 ? u : S - u, curve(u)};
+}
+
 }  // namespace
 
 BodyMeasurement measure_rings(const BodyRings& R, const BodyTemplate& T) {
@@ -259,17 +294,22 @@ BodyMeasurement measure_rings(const BodyRings& R, const BodyTemplate& T) {
   L["armpit_left"] = c.torso_pt(armpit, S / 4);
   L["armpit_right"] = c.torso_pt(armpit, 3 * S / 4);
   const int bust_ring = c.torso_ring("bust");
-  int bust_col[2] = {1, S - 1};
+  double bust_col[2];
+  // The vertical trunk tape is still pinned at the right side's foremost vertex
+  // of the bust ring, the bust point before the soft maximum below. Synthesis
+  // fits its trunk lever to this girth, so pinning the tape at the soft point
+  // changes every synthesised body, and with them the bench's truth; that waits
+  // for the synthesis change that also takes the crotch length as a tape
+  // (modeling/scan/README.md, known gaps). On a rounded breast the two points
+  // are one; on a flat chest the tape's length barely depends on which.
+  Vec3 trunk_tape_bust = c.torso_pt(bust_ring, S - 1);
+  for (int k = 1; k < S / 4; ++k)
+    if (c.torso_pt(bust_ring, S - k).x() > trunk_tape_bust.x()) trunk_tape_bust = c.torso_pt(bust_ring, S - k);
   for (int side = 0; side < 2; ++side) {
-    double best = -1e18;
-    for (int k = 1; k < S / 4; ++k) {
-      const int col = side == 0 ? k : S - k;
-      const double x = c.torso_pt(bust_ring, col).x();
-      if (x > best) best = x, bust_col[side] = col;
-    }
+    const auto [col, p] = bust_point(c, bust_ring, side == 0 ? 1 : -1);
+    bust_col[side] = col;
+    L[side == 0 ? "bust_left" : "bust_right"] = p;
   }
-  L["bust_left"] = c.torso_pt(bust_ring, bust_col[0]);
-  L["bust_right"] = c.torso_pt(bust_ring, bust_col[1]);
   L["crotch"] = R.seam.row(R.seam.rows() / 2).transpose();
   L["omphalion"] = c.torso_pt(c.torso_ring("omphalion"), 0);
   const char* side_name[2] = {"left", "right"};
@@ -499,12 +539,13 @@ BodyMeasurement measure_rings(const BodyRings& R, const BodyTemplate& T) {
       const Vec3 p = c.torso_at(hip_z, k);
       if (p.x() < buttock.x()) buttock = p;
     }
-    set("vertical_trunk_girth", vertical_tape(R, mid, L["bust_right"], L["crotch"], buttock));
+    set("vertical_trunk_girth", vertical_tape(R, mid, trunk_tape_bust, L["crotch"], buttock));
   }
   set("neck_to_bust", both([&](int s) {
         const Vec3 a = s == 0 ? L["side_neck_left"] : L["side_neck_right"];
         const Vec3 b = s == 0 ? L["bust_left"] : L["bust_right"];
-        const int ca = s == 0 ? S / 4 : 3 * S / 4, cb = bust_col[s];
+        const int ca = s == 0 ? S / 4 : 3 * S / 4;
+        const double cb = bust_col[s];
         std::vector<Vec3> path{a};
         for (int r = top - 1; r > bust_ring; --r) {
           const double f = (c.torso_z[top] - c.torso_z[r]) / (c.torso_z[top] - c.torso_z[bust_ring]);

@@ -14,6 +14,7 @@
 #include <fmt/format.h>
 
 #include "modeling/body/build_mesh.h"
+#include "modeling/body/measure.h"
 #include "modeling/core/errors.h"
 #include "modeling/core/section_geometry.h"
 #include "modeling/synth/synthesize_body.h"
@@ -2188,6 +2189,65 @@ void place_waist_section(FeatureModel& model, const Topology& topo, const CloudM
   model.sections[topo.section("waist")].centre.z() = std::clamp(it->second, below + 15, above - 15);
 }
 
+// The crotch length (§8 default proportions aside, the one surface length
+// synthesis meets by a lever the scan does not see). Synthesis meets the
+// cloud's crotch length with its own hip ring; the hip ring is then fitted to
+// the scan's slice. Where that slice holds a gluteal cleft deeper than
+// synthesis's (it deepens the cleft only once its pinch is at its floor), the
+// model's centre line runs into it: on the 22 of the bench's 100 bodies whose
+// crotch is pinched, the model's crotch length fell 25-35 mm under the cloud's,
+// which was within 2 mm of the truth. The crotch ring, which lies between the
+// thighs and is not fitted, is rebuilt by synthesis's rule with the pinch that
+// meets the cloud's crotch length again: regula falsi on measure(), which
+// rises with the pinch, about 1 ms a step. Returns the steps taken.
+int meet_crotch_length(FeatureModel& model, const Topology& topo, CrotchShape shape, double target) {
+  Section& crotch = model.sections[topo.section("crotch")];
+  const Section& hip = model.sections[topo.section("hip")];
+  const int ci = builtin_catalogue().index("crotch_length");
+  int steps = 0;
+  auto miss = [&](double pinch) {
+    shape.pinch = pinch;
+    crotch.radii = crotch_section(hip, crotch.centre.z(), shape).radii;
+    ++steps;
+    return measure(model).values.values[ci] - target;
+  };
+  constexpr double kToleranceMm = 0.5;
+  double lo = shape.pinch_min, hi = shape.max_pinch();
+  const double start = std::clamp(shape.pinch, lo, hi);
+  double f = miss(start);
+  if (std::abs(f) <= kToleranceMm) return steps;
+  // A bracket: from the start, steps that double, towards the target.
+  double a = start, fa = f, b = start, fb = f;
+  for (double step = 10; (fa > 0) == (fb > 0); step *= 2) {
+    if (fa > 0 ? a <= lo : b >= hi) {
+      miss(fa > 0 ? lo : hi);  // the target lies beyond the lever's range: its end
+      return steps;
+    }
+    if (fa > 0) {
+      b = a, fb = fa, a = std::max(lo, a - step), fa = miss(a);
+    } else {
+      a = b, fa = fb, b = std::min(hi, b + step), fb = miss(b);
+    }
+  }
+  // Illinois regula falsi inside [a, b], fa < 0 < fb.
+  int side = 0;
+  for (int it = 0; it < 12; ++it) {
+    const double x = b - fb * (b - a) / (fb - fa);
+    const double fx = miss(x);
+    if (std::abs(fx) <= kToleranceMm) return steps;
+    if ((fx > 0) == (fb > 0)) {
+      b = x, fb = fx;
+      if (side == 1) fa *= 0.5;
+      side = 1;
+    } else {
+      a = x, fa = fx;
+      if (side == -1) fb *= 0.5;
+      side = -1;
+    }
+  }
+  return steps;
+}
+
 }  // namespace
 
 FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
@@ -2333,6 +2393,8 @@ FeatureModel fit_feature_model(const Points& points, const CloudMeasures& m,
     (void)H;
     if (fits) fits->push_back(fit);
   }
+  if (const auto it = m.values.find("crotch_length"); it != m.values.end() && std::isfinite(it->second))
+    meet_crotch_length(model, topo, r.crotch, it->second);
   return model;
 }
 

@@ -327,6 +327,7 @@ struct Plan {
   // hull, and the buttocks' protrusion do not change).
   double crotch_pinch = 30;
   double crotch_pinch_min = 15;
+  CrotchShape crotch_built;  // the lever as the last build_model used it
   double lobe_x = 90, lobe_y = 85;  // crotch ring: the two thigh lobes' half-axes
   double thigh_g, lower_thigh_g, mid_thigh_g, knee_g, calf_g, ankle_g;
   double neck_base_g, neck_base_b, neck_g, head_g, head_len, head_br;
@@ -497,29 +498,8 @@ FeatureModel build_model(Plan& q) {
     const double cleft = std::clamp(q.crotch_pinch_min - q.crotch_pinch, 0.0, kMaxCleft);
     hip.radii[Kt / 2] -= std::min(cleft, 0.4 * hip.radii[Kt / 2]);
   }
-  // Crotch ring: two thigh lobes touching at the centre (a tape around them
-  // bridges the cleft), pinched at the centre front and back.
-  {
-    const Section& hip = sec("hip");
-    const double pinch = std::max(q.crotch_pinch, q.crotch_pinch_min);
-    Eigen::VectorXd r(Kt);
-    for (int k = 0; k < Kt; ++k) {
-      const double th = 2 * kPi * k / Kt;
-      const double s = std::abs(std::sin(th)), c = std::cos(th);
-      const double t = 2 * s / q.lobe_y / (c * c / (q.lobe_x * q.lobe_x) + s * s / (q.lobe_y * q.lobe_y));
-      r[k] = std::max(t, std::min(pinch, 0.97 * hip.radii[k]));
-    }
-    // The buttocks stay the most posterior point, whatever the crotch-length
-    // control asks of the pinch; past the hip's back its excess moves the front.
-    const double back_cap = hip.radii[Kt / 2] - 3;
-    const double front_extra = std::clamp(pinch - back_cap, 0.0, kMaxCrotchFront);
-    r[0] = std::min(pinch, hip.radii[0] - 2) + front_extra;
-    r[Kt / 2] = std::min(pinch, back_cap);
-    sec("crotch") = make_section(Vec3(0, 0, q.z_crotch), Z, X, r);
-    // A tight spline: between the pinch and the lobes a loose one overshoots
-    // and loops about the centre.
-    sec("crotch").tension = 0.5;
-  }
+  q.crotch_built = {.lobe_x = q.lobe_x, .lobe_y = q.lobe_y, .pinch = q.crotch_pinch, .pinch_min = q.crotch_pinch_min};
+  sec("crotch") = crotch_section(sec("hip"), q.z_crotch, q.crotch_built);
   torso_section("omphalion", q.omph, q.z_omph, true);
   torso_section("waist", q.waist, q.z_waist, true);
   torso_section("underbust", q.underbust, q.z_underbust, true);
@@ -833,6 +813,34 @@ struct Control {
 
 }  // namespace
 
+double CrotchShape::max_pinch() const { return 2.0 * lobe_x + kMaxCrotchFront + 40; }
+
+Section crotch_section(const Section& hip, double z, const CrotchShape& shape) {
+  // Two thigh lobes touching at the centre (a tape around them bridges the
+  // cleft), pinched at the centre front and back.
+  const int Kt = int(hip.radii.size());
+  const double pinch = std::max(shape.pinch, shape.pinch_min);
+  Eigen::VectorXd r(Kt);
+  for (int k = 0; k < Kt; ++k) {
+    const double th = 2 * kPi * k / Kt;
+    const double s = std::abs(std::sin(th)), c = std::cos(th);
+    const double t = 2 * s / shape.lobe_y /
+                     (c * c / (shape.lobe_x * shape.lobe_x) + s * s / (shape.lobe_y * shape.lobe_y));
+    r[k] = std::max(t, std::min(pinch, 0.97 * hip.radii[k]));
+  }
+  // The buttocks stay the most posterior point, whatever the crotch-length
+  // control asks of the pinch; past the hip's back its excess moves the front.
+  const double back_cap = hip.radii[Kt / 2] - 3;
+  const double front_extra = std::clamp(pinch - back_cap, 0.0, kMaxCrotchFront);
+  r[0] = std::min(pinch, hip.radii[0] - 2) + front_extra;
+  r[Kt / 2] = std::min(pinch, back_cap);
+  Section out = make_section(Vec3(0, 0, z), Vec3::UnitZ(), Vec3::UnitX(), r);
+  // A tight spline: between the pinch and the lobes a loose one overshoots
+  // and loops about the centre.
+  out.tension = 0.5;
+  return out;
+}
+
 SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& opts) {
   Plan q = initial_plan(person, opts);
   SynthesisResult res;
@@ -895,7 +903,7 @@ SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& op
     const double band = c.slope == 1 && x0 > 100 ? 0.15 * x0 : 2.0 * std::abs(x0);
     c.lo = x0 - band, c.hi = x0 + band;
     if (c.target == "crotch_length")
-      c.lo = q.crotch_pinch_min - kMaxCleft, c.hi = 2.0 * q.lobe_x + kMaxCrotchFront + 40;
+      c.lo = q.crotch_pinch_min - kMaxCleft, c.hi = CrotchShape{.lobe_x = q.lobe_x}.max_pinch();
     if (c.target == "vertical_trunk_girth") c.lo = kMinTrunkLever, c.hi = kMaxTrunkDepth;
     // Shoulder joints moved out to clear a broad chest lengthen the measured path
     // from the acromion over the deltoid; the arm's own segment shortens to match.
@@ -974,6 +982,7 @@ SynthesisResult synthesize_body(const Person& person, const SynthesisOptions& op
     solve(kArmRoundIterations);
   }
   res.model.landmarks = res.measured.landmarks;
+  res.crotch = q.crotch_built;
   // The navel: an adult's is some 15 mm across at half its depth (radius 14 mm
   // to where it meets the belly) and 8 mm deep.
   res.navel = {.centre = res.measured.landmarks.at("omphalion"), .normal = Vec3::UnitX(),

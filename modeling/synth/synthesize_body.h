@@ -35,6 +35,24 @@ struct SynthesisOptions {
 };
 
 /// A synthesised body and how well it matches its targets.
+/// The crotch ring's shape: two thigh lobes touching at the centre, pinched at
+/// the centre front and back. Its pinch is synthesis's lever of the crotch
+/// length; a scan's fit moves it again once the hip ring is fitted
+/// (fit_feature_model).
+struct CrotchShape {
+  double lobe_x = 72, lobe_y = 90;  ///< the thigh lobes' half-axes, front-back and sideways (mm)
+  /// The centre front and back radius asked for (mm). Past the hip's back its
+  /// excess moves the front out; under pinch_min synthesis's lever goes on as
+  /// the gluteal cleft in the hip ring, and the ring keeps pinch_min.
+  double pinch = 50;
+  double pinch_min = 36;
+  double max_pinch() const;  ///< the top of the lever's range
+};
+
+/// \brief The crotch ring under a hip ring (whose centre back may hold a cleft),
+/// at height z, of the torso's key-point count, tension 0.5.
+Section crotch_section(const Section& hip, double z, const CrotchShape& shape);
+
 struct SynthesisResult {
   FeatureModel model;
   BodyMeasurement measured;                 ///< measure(model)
@@ -47,6 +65,7 @@ struct SynthesisResult {
   /// omphalion ring) that the rings are too coarse to hold: pass it to
   /// simulate_scan (ScanSimOptions::dimples) so a scan sees it.
   SurfaceDimple navel;
+  CrotchShape crotch;  ///< the crotch ring's shape, as built
   std::string brief_report() const;
 };
 

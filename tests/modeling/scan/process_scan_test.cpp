@@ -389,6 +389,24 @@ TEST(ProcessScan, sides_hidden_under_the_arms_keep_the_bust_breadth) {
   expect_bench_bodies_near({31, 57}, {{"bust_breadth", 6}});
 }
 
+// Men of the bench's first draw whose crotch synthesis pinches to its floor and
+// into a gluteal cleft at the hip's centre back. Synthesis met the cloud's
+// crotch length (within 2 mm of the truth) with a shallower cleft of its own;
+// the hip ring fitted to the scan's slice then brought the truth's cleft in,
+// and the model's crotch length read -33, -28 and -31 mm. The crotch ring's
+// pinch is now solved again after the fit.
+TEST(ProcessScan, a_cleft_the_hip_ring_takes_from_the_scan_keeps_the_crotch_length) {
+  expect_bench_bodies_near({19, 31, 53}, {{"crotch_length", 6}});
+}
+
+// Women of the bench's first draw whose bust point jumped a column of the bust
+// ring (16 mm) between the truth and the scan's model, two of them twice: bust
+// span -32.9, +16.6 and -28.3 mm. The point is now the soft maximum of the
+// ring's curve, which moves continuously with its shape.
+TEST(ProcessScan, the_bust_point_does_not_jump_a_column) {
+  expect_bench_bodies_near({38, 80, 96}, {{"bust_span", 4}});
+}
+
 // Each armpit's height as the report gives it (left, right), and whether its
 // rule says it was weighted (the sides disagree).
 struct Armpits {
