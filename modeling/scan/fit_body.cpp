@@ -442,7 +442,8 @@ Slab nearest_part(const Cloud& cloud, const Slab& q) {
 // it. Otherwise the crease was seen near its ends only, where the walls come
 // down to it: the lowest top of the bins reached from the front-most and the
 // back-most bin over gaps of at most two empty bins (a bin alone in the middle
-// holds a thigh's inner side, below the crease), the higher of the two.
+// holds a thigh's inner side, below the crease), the higher of the two, but
+// where one wall was seen coming down at one bin only (see below).
 double crease_level(std::vector<std::vector<double>>& bins, double wall_top) {
   const int n = int(bins.size());
   std::vector<double> top(n, kNaN), tops;
@@ -462,23 +463,36 @@ double crease_level(std::vector<std::vector<double>>& bins, double wall_top) {
     if (b - a > best_count) best_count = b - a, best_from = a;
   }
   if (best_count >= 4) return tops[best_from + best_count / 2];
-  double crease = kNaN;
-  for (const int dir : {+1, -1}) {
+  double lowest[2] = {kNaN, kNaN};
+  int below_wall[2] = {0, 0};  // bins of the run whose points stay under the wall top
+  for (int e = 0; e < 2; ++e) {
+    const int dir = e == 0 ? +1 : -1;
     int b = dir > 0 ? 0 : n - 1;
     while (b >= 0 && b < n && !std::isfinite(top[b])) b += dir;
-    double lowest = kNaN;
     for (int gap = 0; b >= 0 && b < n && gap <= 2; b += dir) {
       if (!std::isfinite(top[b])) {
         ++gap;
         continue;
       }
       gap = 0;
-      if (!(top[b] >= lowest)) lowest = top[b];
+      if (!(top[b] >= lowest[e])) lowest[e] = top[b];
+      if (bins[b].front() < wall_top) ++below_wall[e];
     }
-    // One wall's run may carry on into the thighs' inner sides below the
-    // crease: the higher of the two ends.
-    if (std::isfinite(lowest) && !(lowest <= crease)) crease = lowest;
   }
+  // A wall seen coming down at one bin only (6 mm of the seam) under the wall
+  // top, at least 10 mm under it (not the window's top edge), stops where the
+  // scanner lost it, above the crease: the other end's, seen further along the
+  // seam, is the crease. Two men of the bench's first draw, whose front wall
+  // (the lower belly over the crotch's front) is unseen from below, read their
+  // crotch 15 and 23 mm high; 4 and 5 mm low with this.
+  for (int e = 0; e < 2; ++e)
+    if (below_wall[e] == 1 && lowest[e] < wall_top - 10 && below_wall[1 - e] >= 2 && std::isfinite(lowest[1 - e]))
+      return lowest[1 - e];
+  // Otherwise one wall's run may carry on into the thighs' inner sides below
+  // the crease: the higher of the two ends.
+  double crease = kNaN;
+  for (double z : lowest)
+    if (std::isfinite(z) && !(z <= crease)) crease = z;
   return crease;
 }
 
@@ -1787,15 +1801,35 @@ void Detector::run() {
     // navels are 8 mm deep, SynthesisResult::navel) the deepest pit is 3.0 mm
     // or more on 199 (1.5 on the other, which rule 5 then takes); scanned
     // without their navels, none is deeper than 1.8 mm.
-    double deepest = 2.5;
-    for (int i = 4; i + 4 < int(zz.size()); ++i) {
-      if (zz[i] < z_hip + 0.04 * H || zz[i] > z_top - 0.01 * H) continue;
+    auto pit_depth = [&](int i) {  // the deepest of the level's columns
+      double depth = -1e18;
       for (std::size_t k = 3; k + 3 < std::size_t(kColumns); ++k) {
         const double dip = 0.5 * (cols[i - 4][k] + cols[i + 4][k]) - cols[i][k];
         const double lat = 0.5 * (cols[i][k - 3] + cols[i][k + 3]) - cols[i][k];
-        if (std::isfinite(dip) && std::isfinite(lat) && std::min(dip, lat) > deepest)
-          deepest = std::min(dip, lat), z_om = zz[i];
+        if (std::isfinite(dip) && std::isfinite(lat)) depth = std::max(depth, std::min(dip, lat));
       }
+      return depth;
+    };
+    double deepest = 2.5;
+    int i_pit = -1;
+    for (int i = 4; i + 4 < int(zz.size()); ++i) {
+      if (zz[i] < z_hip + 0.04 * H || zz[i] > z_top - 0.01 * H) continue;
+      if (const double d = pit_depth(i); d > deepest) deepest = d, i_pit = i;
+    }
+    // The pit is some 28 mm across, so its depth is level over several of the
+    // 3 mm levels, and which of them is deepest is the scan's noise: the
+    // navel is their centre, weighted by depth, over the levels next to the
+    // deepest that are at least half as deep. (One bench woman's deepest level
+    // moved 9 mm when the crotch, where the levels start, moved 11 mm.)
+    if (i_pit >= 0) {
+      double w = 0, wz = 0;
+      for (int dir : {-1, +1})
+        for (int i = dir < 0 ? i_pit : i_pit + 1; i >= 4 && i + 4 < int(zz.size()); i += dir) {
+          const double d = pit_depth(i);
+          if (!(d >= 0.5 * deepest)) break;
+          w += d, wz += d * zz[i];
+        }
+      z_om = wz / w;
     }
     if (std::isfinite(z_om)) {
       rule = "§6 rule 4: navel dimple on the front centre line";

@@ -399,6 +399,14 @@ TEST(ProcessScan, a_cleft_the_hip_ring_takes_from_the_scan_keeps_the_crotch_leng
   expect_bench_bodies_near({19, 31, 53}, {{"crotch_length", 6}});
 }
 
+// Men of the bench's first draw whose crotch crease (§5.1) was seen only near
+// its ends, and whose front wall, the lower belly over the crotch, the scanner
+// saw coming down at one bin only: the higher of the two ends was that wall's,
+// and the crotch read 15 and 23 mm high (their crotch length -32 and -38 mm).
+TEST(ProcessScan, a_crotch_wall_seen_at_its_top_only_does_not_lift_the_crease) {
+  expect_bench_bodies_near({7, 33}, {{"crotch_height", 6}, {"crotch_length", 8}});
+}
+
 // Women of the bench's first draw whose bust point jumped a column of the bust
 // ring (16 mm) between the truth and the scan's model, two of them twice: bust
 // span -32.9, +16.6 and -28.3 mm. The point is now the soft maximum of the
