@@ -2223,10 +2223,10 @@ void place_waist_section(FeatureModel& model, const Topology& topo, const CloudM
   model.sections[topo.section("waist")].centre.z() = std::clamp(it->second, below + 15, above - 15);
 }
 
-// The crotch length (§8 default proportions aside, the one surface length
-// synthesis meets by a lever the scan does not see). Synthesis meets the
-// cloud's crotch length with its own hip ring; the hip ring is then fitted to
-// the scan's slice. Where that slice holds a gluteal cleft deeper than
+// The crotch length, the one surface length synthesis meets by a lever the
+// scan does not see (the crotch ring's pinch). Synthesis meets the cloud's
+// crotch length with its own hip ring; the hip ring is then fitted to the
+// scan's slice. Where that slice holds a gluteal cleft deeper than
 // synthesis's (it deepens the cleft only once its pinch is at its floor), the
 // model's centre line runs into it: on the 22 of the bench's 100 bodies whose
 // crotch is pinched, the model's crotch length fell 25-35 mm under the cloud's,
