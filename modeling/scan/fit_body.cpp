@@ -1801,20 +1801,20 @@ void Detector::run() {
     // navels are 8 mm deep, SynthesisResult::navel) the deepest pit is 3.0 mm
     // or more on 199 (1.5 on the other, which rule 5 then takes); scanned
     // without their navels, none is deeper than 1.8 mm.
-    auto pit_depth = [&](int i) {  // the deepest of the level's columns
-      double depth = -1e18;
+    // Each level's pit depth: the deepest of its columns (-inf at the ends,
+    // which lack the neighbours 12 mm away).
+    std::vector<double> pit(zz.size(), -std::numeric_limits<double>::infinity());
+    for (int i = 4; i + 4 < int(zz.size()); ++i)
       for (std::size_t k = 3; k + 3 < std::size_t(kColumns); ++k) {
         const double dip = 0.5 * (cols[i - 4][k] + cols[i + 4][k]) - cols[i][k];
         const double lat = 0.5 * (cols[i][k - 3] + cols[i][k + 3]) - cols[i][k];
-        if (std::isfinite(dip) && std::isfinite(lat)) depth = std::max(depth, std::min(dip, lat));
+        if (std::isfinite(dip) && std::isfinite(lat)) pit[i] = std::max(pit[i], std::min(dip, lat));
       }
-      return depth;
-    };
     double deepest = 2.5;
     int i_pit = -1;
     for (int i = 4; i + 4 < int(zz.size()); ++i) {
       if (zz[i] < z_hip + 0.04 * H || zz[i] > z_top - 0.01 * H) continue;
-      if (const double d = pit_depth(i); d > deepest) deepest = d, i_pit = i;
+      if (pit[i] > deepest) deepest = pit[i], i_pit = i;
     }
     // The pit is some 28 mm across, so its depth is level over several of the
     // 3 mm levels, and which of them is deepest is the scan's noise: the
@@ -1824,11 +1824,8 @@ void Detector::run() {
     if (i_pit >= 0) {
       double w = 0, wz = 0;
       for (int dir : {-1, +1})
-        for (int i = dir < 0 ? i_pit : i_pit + 1; i >= 4 && i + 4 < int(zz.size()); i += dir) {
-          const double d = pit_depth(i);
-          if (!(d >= 0.5 * deepest)) break;
-          w += d, wz += d * zz[i];
-        }
+        for (int i = dir < 0 ? i_pit : i_pit + 1; i >= 4 && i + 4 < int(zz.size()) && pit[i] >= 0.5 * deepest; i += dir)
+          w += pit[i], wz += pit[i] * zz[i];
       z_om = wz / w;
     }
     if (std::isfinite(z_om)) {
@@ -2233,29 +2230,28 @@ void place_waist_section(FeatureModel& model, const Topology& topo, const CloudM
 // which was within 2 mm of the truth. The crotch ring, which lies between the
 // thighs and is not fitted, is rebuilt by synthesis's rule with the pinch that
 // meets the cloud's crotch length again: regula falsi on measure(), which
-// rises with the pinch, about 1 ms a step. Returns the steps taken.
-int meet_crotch_length(FeatureModel& model, const Topology& topo, CrotchShape shape, double target) {
+// rises with the pinch, about 1 ms a step (3 on average, 8 at most on the
+// bench).
+void meet_crotch_length(FeatureModel& model, const Topology& topo, CrotchShape shape, double target) {
   Section& crotch = model.sections[topo.section("crotch")];
   const Section& hip = model.sections[topo.section("hip")];
   const int ci = builtin_catalogue().index("crotch_length");
-  int steps = 0;
   auto miss = [&](double pinch) {
     shape.pinch = pinch;
     crotch.radii = crotch_section(hip, crotch.centre.z(), shape).radii;
-    ++steps;
     return measure(model).values.values[ci] - target;
   };
   constexpr double kToleranceMm = 0.5;
   double lo = shape.pinch_min, hi = shape.max_pinch();
   const double start = std::clamp(shape.pinch, lo, hi);
   double f = miss(start);
-  if (std::abs(f) <= kToleranceMm) return steps;
+  if (std::abs(f) <= kToleranceMm) return;
   // A bracket: from the start, steps that double, towards the target.
   double a = start, fa = f, b = start, fb = f;
   for (double step = 10; (fa > 0) == (fb > 0); step *= 2) {
     if (fa > 0 ? a <= lo : b >= hi) {
       miss(fa > 0 ? lo : hi);  // the target lies beyond the lever's range: its end
-      return steps;
+      return;
     }
     if (fa > 0) {
       b = a, fb = fa, a = std::max(lo, a - step), fa = miss(a);
@@ -2268,7 +2264,7 @@ int meet_crotch_length(FeatureModel& model, const Topology& topo, CrotchShape sh
   for (int it = 0; it < 12; ++it) {
     const double x = b - fb * (b - a) / (fb - fa);
     const double fx = miss(x);
-    if (std::abs(fx) <= kToleranceMm) return steps;
+    if (std::abs(fx) <= kToleranceMm) return;
     if ((fx > 0) == (fb > 0)) {
       b = x, fb = fx;
       if (side == 1) fa *= 0.5;
@@ -2279,7 +2275,6 @@ int meet_crotch_length(FeatureModel& model, const Topology& topo, CrotchShape sh
       side = -1;
     }
   }
-  return steps;
 }
 
 }  // namespace
