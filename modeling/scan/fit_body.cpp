@@ -362,31 +362,59 @@ struct Comp {
 };
 
 // Connected parts of a slice's points on a grid of `cell` (8-neighbourhood),
-// largest first.
+// largest first (ties in the order of their first cell). The grid is dense
+// over the slice's box, its points counting-sorted by cell: a slab is bounded
+// by its radius, so the box holds at most some 200,000 cells (a hash map of
+// cells was a ninth of process_scan's time).
 std::vector<Comp> components(const Slab& q, double cell) {
-  std::unordered_map<long long, std::vector<int>> grid;
-  auto key = [](long long ix, long long iy) { return (ix << 32) ^ (iy & 0xffffffffLL); };
-  for (int i = 0; i < q.rows(); ++i)
-    grid[key(std::llround(std::floor(q(i, 0) / cell)), std::llround(std::floor(q(i, 1) / cell)))].push_back(i);
-  std::unordered_map<long long, int> label;
+  const int n = int(q.rows());
   std::vector<Comp> comps;
-  for (const auto& [k, pts] : grid) {
-    if (label.count(k)) continue;
+  if (n == 0) return comps;
+  const auto un = static_cast<std::size_t>(n);
+  std::vector<int> ix(un), iy(un);
+  Eigen::Vector2d lo = q.leftCols(2).colwise().minCoeff().transpose();
+  Eigen::Vector2d hi = q.leftCols(2).colwise().maxCoeff().transpose();
+  const double gx0 = std::floor(lo.x() / cell), gy0 = std::floor(lo.y() / cell);
+  // One spare cell on every side, so that no neighbour lies outside.
+  const long long nx = (long long)(std::floor(hi.x() / cell) - gx0) + 3;
+  const long long ny = (long long)(std::floor(hi.y() / cell) - gy0) + 3;
+  if (!(nx * ny <= (1LL << 24)))
+    throw InvalidInputError(fmt::format("a slice spans {:.0f} by {:.0f} mm, too wide for a body", hi.x() - lo.x(),
+                                        hi.y() - lo.y()));
+  std::vector<int> start(std::size_t(nx * ny) + 1, 0);
+  std::vector<int> at(un);
+  for (int i = 0; i < n; ++i) {
+    const long long cx = (long long)(std::floor(q(i, 0) / cell) - gx0) + 1;
+    const long long cy = (long long)(std::floor(q(i, 1) / cell) - gy0) + 1;
+    at[std::size_t(i)] = int(cx * ny + cy);
+    ++start[std::size_t(at[std::size_t(i)]) + 1];
+  }
+  for (std::size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
+  std::vector<int> members(un);
+  {
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (int i = 0; i < n; ++i) members[std::size_t(fill[std::size_t(at[std::size_t(i)])]++)] = i;
+  }
+  const auto count = [&](long long c) { return start[std::size_t(c) + 1] - start[std::size_t(c)]; };
+  std::vector<int> label(std::size_t(nx * ny), -1);
+  std::vector<long long> stack;
+  const long long offsets[8] = {-ny - 1, -ny, -ny + 1, -1, 1, ny - 1, ny, ny + 1};
+  for (long long c0 = 0; c0 < nx * ny; ++c0) {
+    if (count(c0) == 0 || label[std::size_t(c0)] >= 0) continue;
     const int id = int(comps.size());
     comps.emplace_back();
-    std::vector<long long> stack{k};
-    label[k] = id;
+    Comp& comp = comps.back();
+    label[std::size_t(c0)] = id;
+    stack.assign(1, c0);
     while (!stack.empty()) {
       const long long c = stack.back();
       stack.pop_back();
-      const auto& cell_pts = grid[c];
-      comps[id].members.insert(comps[id].members.end(), cell_pts.begin(), cell_pts.end());
-      const long long ix = c >> 32, iy = (long long)(int)(c & 0xffffffffLL);
-      for (long long dx = -1; dx <= 1; ++dx)
-        for (long long dy = -1; dy <= 1; ++dy) {
-          const long long nk = key(ix + dx, iy + dy);
-          if (!label.count(nk) && grid.count(nk)) label[nk] = id, stack.push_back(nk);
-        }
+      comp.members.insert(comp.members.end(), members.begin() + start[std::size_t(c)],
+                          members.begin() + start[std::size_t(c) + 1]);
+      for (const long long o : offsets) {
+        const long long nb = c + o;
+        if (count(nb) > 0 && label[std::size_t(nb)] < 0) label[std::size_t(nb)] = id, stack.push_back(nb);
+      }
     }
   }
   for (auto& c : comps) {
@@ -397,8 +425,8 @@ std::vector<Comp> components(const Slab& q, double cell) {
     }
     c.centroid /= double(c.members.size());
   }
-  std::sort(comps.begin(), comps.end(),
-            [](const Comp& a, const Comp& b) { return a.members.size() > b.members.size(); });
+  std::stable_sort(comps.begin(), comps.end(),
+                   [](const Comp& a, const Comp& b) { return a.members.size() > b.members.size(); });
   return comps;
 }
 
