@@ -8,6 +8,7 @@
 #include <numeric>
 #include <optional>
 #include <set>
+#include <span>
 #include <unordered_map>
 
 #include <ceres/ceres.h>
@@ -163,6 +164,54 @@ struct Polar {
   Vec2 point(int j) const { return r[j] * Vec2(std::cos(angle(j)), std::sin(angle(j))); }
 };
 
+// The sector of a point among B equal sectors counterclockwise from the u
+// axis (sector j spans angles [2 pi j / B, 2 pi (j + 1) / B)), by the signs of
+// its cross products with the sectors' edges: exact, where the sector of
+// std::atan2's angle was a twentieth of process_scan's time. A cheap angle
+// (within 0.004 rad, a sixteenth of the narrowest sector in use) finds the
+// sector or its neighbour first.
+class SectorRing {
+ public:
+  explicit SectorRing(int B) : B_(B), edge_(static_cast<std::size_t>(B) + 1) {
+    for (int j = 0; j <= B; ++j) edge_[std::size_t(j)] = Vec2(std::cos(2 * kPi * j / B), std::sin(2 * kPi * j / B));
+    edge_[std::size_t(B)] = edge_[0];
+  }
+  int of(double x, double y) const {
+    if (B_ >= 8) {
+      int j = std::min(B_ - 1, int(rough_angle(x, y) * (B_ / (2 * kPi))));
+      for (int step = 0; step < 4; ++step) {
+        if (cross(j, x, y) < 0) j = (j + B_ - 1) % B_;
+        else if (cross(j + 1, x, y) >= 0) j = (j + 1) % B_;
+        else return j;
+      }
+    }
+    double a = std::atan2(y, x);  // a sector of 45 degrees or more, or (0, 0)
+    if (a < 0) a += 2 * kPi;
+    return std::min(B_ - 1, int(a / (2 * kPi) * B_));
+  }
+
+ private:
+  double cross(int j, double x, double y) const {
+    const Vec2& e = edge_[std::size_t(j)];
+    return e.x() * y - e.y() * x;
+  }
+  // atan2 in [0, 2 pi) to within 0.004 rad: atan t ~ t (pi / 4 + 0.273 (1 - t))
+  // on [0, 1], by octants.
+  static double rough_angle(double x, double y) {
+    const double ax = std::abs(x), ay = std::abs(y);
+    const double mx = std::max(ax, ay);
+    if (mx == 0) return 0;
+    const double t = std::min(ax, ay) / mx;
+    double a = t * (kPi / 4 + 0.273 * (1 - t));
+    if (ay > ax) a = kPi / 2 - a;
+    if (x < 0) a = kPi - a;
+    if (y < 0) a = 2 * kPi - a;
+    return a >= 2 * kPi ? 0 : a;
+  }
+  int B_;
+  std::vector<Vec2> edge_;
+};
+
 // Each sector's radius is taken from its innermost points (those within `band`
 // of its 10th percentile: the surface nearest the centre, not another part, an
 // arm, just outside it): the radius at the plane itself, by a straight-line fit
@@ -173,22 +222,29 @@ Polar polar(const Slab& q, int B, double band = 10, int min_count = 2) {
   struct Sample {
     double r, d;
   };
-  std::vector<std::vector<Sample>> bins(B);
-  for (int i = 0; i < q.rows(); ++i) {
-    double a = std::atan2(q(i, 1), q(i, 0));
-    if (a < 0) a += 2 * kPi;
-    const int j = std::min(B - 1, int(a / (2 * kPi) * B));
-    bins[j].push_back({std::hypot(q(i, 0), q(i, 1)), q(i, 2)});
+  // The points counting-sorted by sector, each sector's in the slab's order.
+  const int n = int(q.rows());
+  const SectorRing sectors(B);
+  std::vector<int> sec(static_cast<std::size_t>(n)), first(static_cast<std::size_t>(B) + 1, 0);
+  for (int i = 0; i < n; ++i) ++first[std::size_t(sec[std::size_t(i)] = sectors.of(q(i, 0), q(i, 1))) + 1];
+  for (int j = 0; j < B; ++j) first[std::size_t(j) + 1] += first[std::size_t(j)];
+  std::vector<Sample> all(static_cast<std::size_t>(n));
+  {
+    std::vector<int> fill(first.begin(), first.end() - 1);
+    for (int i = 0; i < n; ++i)
+      all[std::size_t(fill[std::size_t(sec[std::size_t(i)])]++)] = {std::hypot(q(i, 0), q(i, 1)), q(i, 2)};
   }
   Polar p;
   p.r.assign(B, kNaN);
   p.seen.assign(B, 0);
+  std::vector<Sample> in;
   for (int j = 0; j < B; ++j) {
-    auto& b = bins[j];
+    const auto b = std::span(all).subspan(std::size_t(first[std::size_t(j)]),
+                                          std::size_t(first[std::size_t(j) + 1] - first[std::size_t(j)]));
     if (int(b.size()) < std::max(2, min_count)) continue;
     std::sort(b.begin(), b.end(), [](const Sample& x, const Sample& y) { return x.r < y.r; });
     const double lo = b[b.size() / 10].r;
-    std::vector<Sample> in;
+    in.clear();
     for (const auto& s : b)
       if (s.r >= lo - 3 && s.r <= lo + band) in.push_back(s);
     double r0 = in[in.size() / 2].r;
@@ -1658,18 +1714,31 @@ void Detector::run() {
       // +5 at most). Each column's top is its third-highest point (range noise
       // lifts the very highest).
       const double x_arm = arm[s].p.x();
+      // The columns every 3 mm, filled in one pass over the band's points (a
+      // pass per column was a tenth of process_scan's time).
+      std::vector<double> ys;
+      for (double y = neck_half + 10; y < neck_half + 0.17 * H; y += 3) ys.push_back(y);
+      std::vector<std::array<double, 3>> t3(ys.size(), {-1e18, -1e18, -1e18});
+      const double column_half = 1.5 * C.sparsity();
+      C.for_z_points(z_ax, 0.9 * H, [&](int, const Vec3& p) {
+        if (ys.empty() || std::abs(p.x() - x_arm) > 12) return;
+        const double y = sy * p.y();
+        // The columns within column_half of y, by the division, then each
+        // tested as the pass per column did.
+        const int k0 = std::max(0, int(std::floor((y - column_half - ys[0]) / 3)) - 1);
+        const int k1 = std::min(int(ys.size()) - 1, int(std::ceil((y + column_half - ys[0]) / 3)) + 1);
+        for (int k = k0; k <= k1; ++k) {
+          if (std::abs(y - ys[std::size_t(k)]) >= column_half) continue;
+          auto& t = t3[std::size_t(k)];
+          const double z = p.z();
+          if (z > t[0]) t[2] = t[1], t[1] = t[0], t[0] = z;
+          else if (z > t[1]) t[2] = t[1], t[1] = z;
+          else if (z > t[2]) t[2] = z;
+        }
+      });
       std::vector<double> yy, tz;
-      for (double y = neck_half + 10; y < neck_half + 0.17 * H; y += 3) {
-        double t3[3] = {-1e18, -1e18, -1e18};
-        C.for_z(z_ax, 0.9 * H, [&](int i) {
-          if (std::abs(sy * P(i, 1) - y) >= 1.5 * C.sparsity() || std::abs(P(i, 0) - x_arm) > 12) return;
-          const double z = P(i, 2);
-          if (z > t3[0]) t3[2] = t3[1], t3[1] = t3[0], t3[0] = z;
-          else if (z > t3[1]) t3[2] = t3[1], t3[1] = z;
-          else if (z > t3[2]) t3[2] = z;
-        });
-        if (t3[2] > -1e17) yy.push_back(y), tz.push_back(t3[2]);
-      }
+      for (std::size_t k = 0; k < ys.size(); ++k)
+        if (t3[k][2] > -1e17) yy.push_back(ys[k]), tz.push_back(t3[k][2]);
       // Skip the head and the neck: from where the top is below the neck base.
       std::size_t a = 0;
       while (a < yy.size() && tz[a] > z_ce + 0.02 * H) ++a;
@@ -1929,8 +1998,8 @@ void Detector::run() {
       const double t0 = (acro[s].z() - a.p.z()) / a.d.z();
       const Vec3 top = a.p + t0 * a.d;
       double t_end = 0;
-      C.for_z(0, acro[s].z(), [&](int i) {
-        const Vec3 d = C.at(i) - top;
+      C.for_z_points(0, acro[s].z(), [&](int, const Vec3& x) {
+        const Vec3 d = x - top;
         const double t = d.dot(a.d);
         if ((d - t * a.d).norm() < 1.3 * a.r) t_end = std::max(t_end, t);
       });
