@@ -741,6 +741,45 @@ double v_knot(const std::vector<double>& z, const std::vector<double>& g) {
   return at;
 }
 
+// The upper end of a narrowest stretch: the knot k2 of the continuous fit
+// g = c + a (k1 - z) below k1, c between, c + b (z - k2) above k2 (a, b >= 0,
+// k1 <= k2; a = 0 and k1 at the samples' foot when nothing rises below), least
+// squares over the samples, the knots on a 0.5 mm grid. On a V, k1 = k2 = its
+// knot. Above the foot, a leg whose heel fills out the slices under the ankle
+// keeps the ankle's girth for 20-30 mm below it (the synthesised ankle ring
+// lies at the top of that stretch): a noisy V put its knot anywhere along it,
+// 16-33 mm low on 4 of 30 bench bodies. NaN when fewer than 6 samples or no
+// fit rises above.
+double u_knot_top(const std::vector<double>& z, const std::vector<double>& g) {
+  const int n = int(z.size());
+  if (n < 6) return kNaN;
+  const double lo = *std::min_element(z.begin(), z.end()), hi = *std::max_element(z.begin(), z.end());
+  double best = 1e300, at = kNaN;
+  for (double k1 = lo; k1 <= hi - 4; k1 += 0.5) {
+    const bool below = k1 > lo + 4;  // a side below k1 to fit
+    for (double k2 = std::max(k1, lo + 4); k2 <= hi - 4; k2 += 0.5) {
+      auto basis = [&](double x) { return Eigen::Vector3d(1, below ? std::max(k1 - x, 0.0) : 0.0, std::max(x - k2, 0.0)); };
+      Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d r = Eigen::Vector3d::Zero();
+      for (int i = 0; i < n; ++i) {
+        const Eigen::Vector3d f = basis(z[std::size_t(i)]);
+        M += f * f.transpose(), r += f * g[std::size_t(i)];
+      }
+      if (!below) M(1, 1) = 1;  // a = 0
+      if (std::abs(M.determinant()) < 1e-9) continue;
+      const Eigen::Vector3d x = M.ldlt().solve(r);
+      if (x[1] < 0 || x[2] <= 0) continue;
+      double sse = 0;
+      for (int i = 0; i < n; ++i) {
+        const double e = basis(z[std::size_t(i)]).dot(x) - g[std::size_t(i)];
+        sse += e * e;
+      }
+      if (sse < best) best = sse, at = k2;
+    }
+  }
+  return at;
+}
+
 // The crown of a scan that lost the top of its head (the top cameras miss it on
 // a tall person, and a hole there is common). The highest points are then the
 // rim of the hole, a level ring about the head's axis, where an intact crown has
@@ -1401,13 +1440,24 @@ void Detector::run() {
     // The narrowest level, refined: the knot of a V fitted to slices 2 mm
     // apart within `half` of the coarse minimum (and within [a, b]); the
     // coarse level when the fit is no V.
-    auto refine_v = [&](double z0, double half, double a, double b, int side) {
-      std::vector<double> zs, gs;
-      for (double z = std::max(a, z0 - half); z <= std::min(b, z0 + half); z += 2) {
-        const Contour c = leg_slice(z, side);
-        if (c.ok) zs.push_back(z), gs.push_back(c.girth());
+    auto refine_v = [&](double z0, double half, double a, double b, int side, bool top_of_flat = false) {
+      auto knot_about = [&](double zc) {
+        std::vector<double> zs, gs;
+        for (double z = std::max(a, zc - half); z <= std::min(b, zc + half); z += 2) {
+          const Contour c = leg_slice(z, side);
+          if (c.ok) zs.push_back(z), gs.push_back(c.girth());
+        }
+        return top_of_flat ? u_knot_top(zs, gs) : v_knot(zs, gs);
+      };
+      double k = knot_about(z0);
+      // The narrowest coarse slice may lie anywhere along a narrowest stretch,
+      // and the window about it may end below the stretch's top (two bench
+      // bodies at 200,000 points, 21 mm low): the window follows the knot.
+      for (int round = 0; top_of_flat && std::isfinite(k) && round < 4; ++round) {
+        const double next = knot_about(k);
+        if (!std::isfinite(next) || std::abs(next - k) < 1) break;
+        k = next;
       }
-      const double k = v_knot(zs, gs);
       return std::isfinite(k) ? k : z0;
     };
     for (int s = 0; s < 2; ++s) {
@@ -1442,8 +1492,20 @@ void Detector::run() {
       else kz = refine_v(kz, 32, 0.24 * H, 0.33 * H, side);
       knee_z += kz;
       calf += argmax_in(0.15 * H, std::min(0.32 * H, kz)).first;
-      auto [ag, az] = argmin_in(0.035 * H, 0.12 * H);
-      if (std::isfinite(az)) az = refine_v(az, 24, 0.035 * H, 0.12 * H, side);
+      // The ankle: the narrowest slice over the foot, of the girths' running
+      // median of three (one slice holding part of the leg only, 172 mm of a
+      // 273 mm ankle on one bench body at 200,000 points, put the ankle 37 mm
+      // low), then the top of the narrowest stretch about it.
+      auto [ag, az] = [&] {
+        double m = 1e18, at = kNaN;
+        for (std::size_t i = 1; i + 1 < zz.size(); ++i) {
+          if (zz[i] < 0.035 * H || zz[i] > 0.12 * H) continue;
+          const double g3 = std::max(std::min(gg[i - 1], gg[i]), std::min(std::max(gg[i - 1], gg[i]), gg[i + 1]));
+          if (g3 < m) m = g3, at = zz[i];
+        }
+        return std::pair{m, at};
+      }();
+      if (std::isfinite(az)) az = refine_v(az, 24, 0.035 * H, 0.12 * H, side, true);
       ankle_g += ag, ankle_z += az;
       // The ankle's centre from its slice, or one a few millimetres off (a
       // sparse scan's slice at the very level may hold too few points).

@@ -415,6 +415,34 @@ TEST(ProcessScan, the_bust_point_does_not_jump_a_column) {
   expect_bench_bodies_near({38, 80, 96}, {{"bust_span", 4}});
 }
 
+// Bodies of the bench's first draw whose leg keeps its ankle girth for 20-30
+// mm under the ankle ring (the heel fills the slices out): the knot of a V
+// fitted to the noisy girths lay anywhere along that stretch, and the ankle
+// read 20.0, 16.3 and 17.6 mm low. The ankle is now the stretch's top.
+TEST(ProcessScan, an_ankle_over_a_full_heel_is_the_top_of_its_narrowest_stretch) {
+  expect_bench_bodies_near({8, 14, 18}, {{"ankle_height", 5}});
+}
+
+// Body 77 of the first draw at 200,000 points: one coarse slice over his left
+// foot held part of the leg only (172 of some 273 mm), the narrowest slice,
+// and his ankle read 21 mm low. The coarse girths' running median of three
+// passes it by.
+TEST(ProcessScan, a_broken_slice_over_the_foot_is_not_the_ankle) {
+  BenchBody b;
+  ASSERT_NO_THROW(b = bench_body(1, 77, {.target_points = 200'000}));
+  EXPECT_NEAR(b.r.measured.values["ankle_height"], b.truth.measured.values["ankle_height"], 5);
+}
+
+// Body 8 of the first draw at 200,000 points: her right leg's narrowest
+// coarse slice lay 26 mm under the ankle, on the stretch under it, and the
+// window about it (24 mm either side) ended 2 mm under the stretch's top: the
+// ankle read 21 mm low. The window now follows the knot.
+TEST(ProcessScan, the_ankles_window_follows_its_knot) {
+  BenchBody b;
+  ASSERT_NO_THROW(b = bench_body(1, 8, {.target_points = 200'000}));
+  EXPECT_NEAR(b.r.measured.values["ankle_height"], b.truth.measured.values["ankle_height"], 5);
+}
+
 // Each armpit's height as the report gives it (left, right), and whether its
 // rule says it was weighted (the sides disagree).
 struct Armpits {
