@@ -748,8 +748,8 @@ double v_knot(const std::vector<double>& z, const std::vector<double>& g) {
 // knot. Above the foot, a leg whose heel fills out the slices under the ankle
 // keeps the ankle's girth for 20-30 mm below it (the synthesised ankle ring
 // lies at the top of that stretch): a noisy V put its knot anywhere along it,
-// 16-33 mm low on 4 of 30 bench bodies. NaN when fewer than 6 samples or no
-// fit rises above.
+// 16-20 mm low on 3 of the bench's first 30 bodies (now within 2.3 mm). NaN
+// when fewer than 6 samples or no fit rises above.
 double u_knot_top(const std::vector<double>& z, const std::vector<double>& g) {
   const int n = int(z.size());
   if (n < 6) return kNaN;
