@@ -1777,7 +1777,7 @@ void Detector::run() {
       // lifts the very highest).
       const double x_arm = arm[s].p.x();
       // The columns every 3 mm, filled in one pass over the band's points (a
-      // pass per column was a tenth of process_scan's time).
+      // pass per column was about 6% of process_scan's time).
       std::vector<double> ys;
       for (double y = neck_half + 10; y < neck_half + 0.17 * H; y += 3) ys.push_back(y);
       std::vector<std::array<double, 3>> t3(ys.size(), {-1e18, -1e18, -1e18});
