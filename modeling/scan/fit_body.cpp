@@ -9,7 +9,6 @@
 #include <optional>
 #include <set>
 #include <span>
-#include <unordered_map>
 
 #include <ceres/ceres.h>
 #include <fmt/format.h>
@@ -427,9 +426,8 @@ std::vector<Comp> components(const Slab& q, double cell) {
   std::vector<Comp> comps;
   if (n == 0) return comps;
   const auto un = static_cast<std::size_t>(n);
-  std::vector<int> ix(un), iy(un);
-  Eigen::Vector2d lo = q.leftCols(2).colwise().minCoeff().transpose();
-  Eigen::Vector2d hi = q.leftCols(2).colwise().maxCoeff().transpose();
+  const Eigen::Vector2d lo = q.leftCols(2).colwise().minCoeff().transpose();
+  const Eigen::Vector2d hi = q.leftCols(2).colwise().maxCoeff().transpose();
   const double gx0 = std::floor(lo.x() / cell), gy0 = std::floor(lo.y() / cell);
   // One spare cell on every side, so that no neighbour lies outside.
   const long long nx = (long long)(std::floor(hi.x() / cell) - gx0) + 3;
