@@ -705,19 +705,15 @@ struct Detector {
   void run();
 };
 
-// The knot of a V-shaped profile: the level k of the continuous two-line fit
-// g = g0 + a (k - z) below k, g0 + b (z - k) above, least squares over the
-// samples, k searched on a 0.25 mm grid between the samples' ends. The lowest
-// sample of a noisy V lies on its shallower side more often than not (more of
-// that side is near the bottom), by a few millimetres at the knee, whose girth
-// rises 3% over 40 mm above it and 5% over 110 mm below; the knot does not.
-// NaN when fewer than 6 samples, or when the fit is no V (a side descends).
-double v_knot(const std::vector<double>& z, const std::vector<double>& g) {
+// The knot of a continuous two-line fit g = g0 + a (k - z) below k, g0 + b (z - k)
+// above, least squares over the samples, k searched from lo to hi in steps of
+// `step`. With `v_only`, fits whose sides do not both rise away from the knot are
+// skipped. NaN when no fit qualifies.
+double two_line_knot(const std::vector<double>& z, const std::vector<double>& g, double lo, double hi, double step,
+                     bool v_only) {
   const int n = int(z.size());
-  if (n < 6) return kNaN;
-  const double lo = *std::min_element(z.begin(), z.end()), hi = *std::max_element(z.begin(), z.end());
   double best = 1e300, at = kNaN;
-  for (double k = lo + 4; k <= hi - 4; k += 0.25) {
+  for (double k = lo; k <= hi; k += step) {
     // Least squares in (g0, a, b) with basis 1, max(k - z, 0), max(z - k, 0).
     Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
     Eigen::Vector3d r = Eigen::Vector3d::Zero();
@@ -727,7 +723,7 @@ double v_knot(const std::vector<double>& z, const std::vector<double>& g) {
     }
     if (std::abs(M.determinant()) < 1e-9) continue;
     const Eigen::Vector3d x = M.ldlt().solve(r);
-    if (x[1] < 0 || x[2] < 0) continue;
+    if (v_only && (x[1] < 0 || x[2] < 0)) continue;
     double sse = 0;
     for (int i = 0; i < n; ++i) {
       const double e = x[0] + x[1] * std::max(k - z[std::size_t(i)], 0.0) + x[2] * std::max(z[std::size_t(i)] - k, 0.0) -
@@ -737,6 +733,18 @@ double v_knot(const std::vector<double>& z, const std::vector<double>& g) {
     if (sse < best) best = sse, at = k;
   }
   return at;
+}
+
+// The knot of a V-shaped profile: two_line_knot on a 0.25 mm grid between the
+// samples' ends, both sides rising. The lowest sample of a noisy V lies on its
+// shallower side more often than not (more of that side is near the bottom), by
+// a few millimetres at the knee, whose girth rises 3% over 40 mm above it and 5%
+// over 110 mm below; the knot does not. NaN when fewer than 6 samples, or when
+// the fit is no V (a side descends).
+double v_knot(const std::vector<double>& z, const std::vector<double>& g) {
+  if (z.size() < 6) return kNaN;
+  const double lo = *std::min_element(z.begin(), z.end()), hi = *std::max_element(z.begin(), z.end());
+  return two_line_knot(z, g, lo + 4, hi - 4, 0.25, true);
 }
 
 // The upper end of a narrowest stretch: the knot k2 of the continuous fit
@@ -1860,6 +1868,24 @@ void Detector::run() {
       }
       const bool fb = k < 0;
       acro[s] = fb ? Vec3(0, sy * 0.115 * H, 0.815 * H) : Vec3(x_arm, sy * yy[k], tz[k]);
+      // The break, between the columns: the knot of a two-line fit to the
+      // profile over the bend's own window (30 mm inside, 15 outside), within a
+      // column either side. The bend's column stood outside it: shoulder
+      // breadth +3.0 mm on the bench's 100 bodies (MAE 4.0), now +0.9 (2.8);
+      // armscye girth, whose loop's top is the acromion ring's side point,
+      // +5.3 -> +3.9. (Searched two columns either side, the knot took some
+      // rounded shoulders' inner slope: breadth +0.5 but MAE 3.0, two women
+      // -13 and -14.) The height stays the column's: the knot's own, on the
+      // fitted lines, stands above the rounded corner (acromion height -0.2 ->
+      // +1.6).
+      if (!fb) {
+        const double yk = yy[std::size_t(k)];
+        std::vector<double> wy, wz;
+        for (std::size_t i = 0; i < yy.size(); ++i)
+          if (yy[i] >= yk - 30 && yy[i] <= yk + 15) wy.push_back(yy[i]), wz.push_back(tz[i]);
+        const double t = two_line_knot(wy, wz, yk - 3, yk + 3, 0.5, false);
+        if (std::isfinite(t)) acro[s].y() = sy * t;
+      }
       // Of every third column inside the acromion (9 mm apart), the one
       // nearest half-way out, its range noise smoothed by a running median of
       // five columns: where the tape passes over the top of the shoulder.

@@ -711,6 +711,15 @@ TEST(ProcessScan, acromion_is_taken_on_the_arms_axis) {
   expect_bench_bodies_near({85, 6}, {{"acromion_height", 6}, {"shoulder_breadth", 8}});
 }
 
+// A woman and three men of the bench's first hundred whose acromions, each the
+// 3 mm column at the sharpest bend of the shoulder's top profile, stood outside
+// the shoulder's corner: shoulder breadth +7.7, +6.1, +8.1 and +7.8 mm. At the
+// knot of a two-line fit to the profile, within a column either side: +2.7,
+// +1.1, +3.6 and +3.8.
+TEST(ProcessScan, the_acromion_is_the_knot_of_the_shoulders_break) {
+  expect_bench_bodies_near({14, 65, 83, 79}, {{"shoulder_breadth", 5}, {"acromion_height", 6}});
+}
+
 // A woman and a man of the bench's first hundred whose shoulder length,
 // synthesis's prior while the cloud's chord read short, was 15 and 14 mm
 // short: the cloud now measures it over the top profile's middle, and
