@@ -371,6 +371,17 @@ struct Contour {
     const Points2 q = polygon(polar);
     return q.col(1).maxCoeff() - q.col(1).minCoeff();
   }
+  // The extent along v of the sectors that hold points (extent_v when fewer
+  // than two do).
+  double seen_extent_v() const {
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (int j = 0; j < polar.bins(); ++j) {
+      if (!polar.seen[std::size_t(j)]) continue;
+      const double v = polar.point(j).y();
+      lo = std::min(lo, v), hi = std::max(hi, v);
+    }
+    return hi > lo ? hi - lo : extent_v();
+  }
 };
 
 Contour contour_of(Slab q, int B = 96, bool recentre = true, int min_count = 2) {
@@ -1356,10 +1367,15 @@ void Detector::run() {
     // synthesis builds the armpit ring 0.97 as broad and the across ring from
     // it: the torso's breadth just under the armpits, the least over the 12 mm
     // below the crease (where the slice still joins an arm it only widens).
+    // Only the sectors the scan saw: the sides under the arms are often holes
+    // there, whose thin-plate fill carries the rounding of the visible corners
+    // out across a flat side (fill_from_prior). On the bench's 100 bodies:
+    // across back +1.32 -> +0.74 mm, across front +1.68 -> +1.09 (the across
+    // ring's breadth is half the chest's), bust breadth +0.48 -> +0.34.
     double chest_b = 1e18;
     for (double z = z_ax - 16; z <= z_ax - 4; z += 3) {
       const Contour c = torso_slice(z);
-      if (c.ok) chest_b = std::min(chest_b, c.extent_v());
+      if (c.ok) chest_b = std::min(chest_b, c.seen_extent_v());
     }
     // Never broader than the bust's own slice: a slice under an armpit found
     // too high still holds the arms.

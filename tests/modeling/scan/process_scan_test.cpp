@@ -720,6 +720,15 @@ TEST(ProcessScan, the_acromion_is_the_knot_of_the_shoulders_break) {
   expect_bench_bodies_near({14, 65, 83, 79}, {{"shoulder_breadth", 5}, {"acromion_height", 6}});
 }
 
+// Three men of the bench's first hundred whose chest breadth under the armpits,
+// read with the thin-plate fill of the unseen sides under their arms, was too
+// broad, and with it the across ring that synthesis builds from it: across back
+// +6.8, +9.4 and +7.7 mm, across front +7.2, +9.9 and +8.1. From the sectors
+// the scan saw: +0.9, +3.9 and +3.4; +1.4, +4.3 and +3.9.
+TEST(ProcessScan, the_chest_breadth_is_read_from_the_seen_sides) {
+  expect_bench_bodies_near({37, 69, 27}, {{"across_back", 5.5}, {"across_front", 5.5}});
+}
+
 // A woman and a man of the bench's first hundred whose shoulder length,
 // synthesis's prior while the cloud's chord read short, was 15 and 14 mm
 // short: the cloud now measures it over the top profile's middle, and
