@@ -1371,7 +1371,8 @@ void Detector::run() {
     // there, whose thin-plate fill carries the rounding of the visible corners
     // out across a flat side (fill_from_prior). On the bench's 100 bodies:
     // across back +1.32 -> +0.74 mm, across front +1.68 -> +1.09 (the across
-    // ring's breadth is half the chest's), bust breadth +0.48 -> +0.34.
+    // ring's breadth is the mean of the chest's and the shoulders'), bust
+    // breadth +0.48 -> +0.34.
     double chest_b = 1e18;
     for (double z = z_ax - 16; z <= z_ax - 4; z += 3) {
       const Contour c = torso_slice(z);
